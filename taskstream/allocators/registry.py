@@ -1,0 +1,67 @@
+"""Allocators by name, so that the CLI and experiment files can name them.
+
+`make_allocator("heuristic", model, seed=1, rest_threshold=3)` builds a registered
+allocator; a name of the form "package.module:Class" imports a user's own class,
+which is called as Class(model, seed=seed, **options).
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+from collections.abc import Callable
+
+from ..conveyor import ConveyorModel
+
+_REGISTRY: dict[str, Callable] = {}
+
+
+def register(name: str, factory: Callable) -> None:
+    """Make `factory(model, seed=None, **options)` reachable as `name`."""
+    _REGISTRY[name] = factory
+
+
+def registered_names() -> tuple[str, ...]:
+    return tuple(sorted(_REGISTRY))
+
+
+def _resolve(name: str) -> Callable:
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    if ":" in name:
+        module_name, _, attr = name.partition(":")
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as err:
+            raise ValueError(f"allocator: cannot import module {module_name!r} ({err})") from None
+        if not hasattr(module, attr):
+            raise ValueError(f"allocator: module {module_name!r} has no {attr!r}")
+        return getattr(module, attr)
+    raise ValueError(
+        f"allocator: unknown name {name!r}; allowed: {', '.join(registered_names())}, "
+        "or an import path 'package.module:Class'"
+    )
+
+
+def allocator_options(name: str) -> dict[str, object]:
+    """The keyword options an allocator accepts, with their defaults."""
+    factory = _resolve(name)
+    target = factory.__init__ if inspect.isclass(factory) else factory
+    return {
+        p.name: p.default
+        for p in inspect.signature(target).parameters.values()
+        if p.kind is p.KEYWORD_ONLY
+    }
+
+
+def make_allocator(name: str, model: ConveyorModel, seed: int | None = None, **options):
+    """Build allocator `name` for `model`; an unknown option is a ValueError naming it."""
+    factory = _resolve(name)
+    allowed = allocator_options(name)
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        listed = ", ".join(allowed) if allowed else "none"
+        raise ValueError(
+            f"allocator {name!r}: unknown option(s) {', '.join(unknown)}; allowed: {listed}"
+        )
+    return factory(model, seed=seed, **options)

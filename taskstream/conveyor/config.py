@@ -1,0 +1,151 @@
+"""Every number of the conveyor-belt scenario, in one validated, frozen value.
+
+The defaults are SPEC.md's. A rule that a study wants to vary is a field here,
+never a constant in the kernel; the kernel reads them from `ConveyorConfig.params()`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+
+#: The belt is held as the bits of one int64, so it can be at most this long.
+MAX_BELT_LENGTH = 62
+
+# Slots of the float64 parameter vector the compiled kernel reads.
+P_N = 0
+P_LR_BIAS = 1
+P_ARRIVAL = 2
+P_MAX_TIREDNESS = 3
+P_FATIGUE_RATE = 4
+P_REST_RECOVERY = 5
+P_FAILURE_DIVISOR = 6
+P_HUMAN_FOLLOW = 7
+P_ROBOT_ACCURACY = 8
+P_STEP_COST = 9
+P_DELIVERY_REWARD = 10
+N_PARAMS = 11
+
+
+def _setting(default, help_text: str):
+    """A config field whose help text the CLI shows."""
+    return field(default=default, metadata={"help": help_text})
+
+
+@dataclass(frozen=True)
+class ConveyorConfig:
+    """The scenario's parameters; construction validates them."""
+
+    n: int = _setting(5, "Number of belt cells and pickup locations (cell 0 is where boxes leave).")
+    lr_bias: int = _setting(
+        0, "The belt cell the human drifts towards when sent to a cell (a characteristic)."
+    )
+    p_arrival: float = _setting(0.8, "Probability that a new box appears at cell n-1 in a step.")
+    horizon: int = _setting(30, "Steps in one trial.")
+    max_tiredness: float = _setting(
+        4.0, "Tiredness approaches this after a long time without rest."
+    )
+    fatigue_rate: float = _setting(
+        0.2, "lambda in tiredness = max_tiredness * (1 - exp(-lambda * time_since_rest))."
+    )
+    rest_recovery: float = _setting(3.0, "Tiredness removed by one successful rest (floored at 0).")
+    failure_divisor: float = _setting(
+        10.0, "The human fails an action with probability tiredness / failure_divisor."
+    )
+    human_follow_prob: float = _setting(
+        0.5, "Probability that the human reaches the cell it was sent to outright."
+    )
+    robot_accuracy: float = _setting(
+        0.8,
+        "P(robot reaches the cell it was sent to); the rest splits between the neighbours.",
+    )
+    step_cost: float = _setting(1.0, "Reward lost every step.")
+    delivery_reward: float = _setting(
+        10.0,
+        "Scale of the packing term: r_t = -step_cost + delivery_reward * packed_t / t.",
+    )
+
+    def __post_init__(self) -> None:
+        _check_int("n", self.n, 1, MAX_BELT_LENGTH)
+        _check_int("lr_bias", self.lr_bias, 0, self.n - 1)
+        _check_int("horizon", self.horizon, 1, None)
+        _check_real("p_arrival", self.p_arrival, 0.0, 1.0)
+        _check_real("max_tiredness", self.max_tiredness, 0.0, None)
+        _check_real("fatigue_rate", self.fatigue_rate, 0.0, None)
+        _check_real("rest_recovery", self.rest_recovery, 0.0, None)
+        _check_real("failure_divisor", self.failure_divisor, self.max_tiredness, None)
+        if self.failure_divisor <= 0:
+            raise ValueError(
+                f"failure_divisor: got {self.failure_divisor!r}; allowed: a number > 0 "
+                "and >= max_tiredness"
+            )
+        _check_real("human_follow_prob", self.human_follow_prob, 0.0, 1.0)
+        _check_real("robot_accuracy", self.robot_accuracy, 0.0, 1.0)
+        _check_real("step_cost", self.step_cost, None, None)
+        _check_real("delivery_reward", self.delivery_reward, None, None)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    @classmethod
+    def from_dict(cls, data: dict) -> ConveyorConfig:
+        """Build from a mapping (an experiment file's table), rejecting unknown keys."""
+        unknown = sorted(set(data) - set(cls.field_names()))
+        if unknown:
+            raise ValueError(
+                f"unknown scenario field(s) {', '.join(unknown)}; "
+                f"allowed: {', '.join(cls.field_names())}"
+            )
+        return cls(**data)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def params(self) -> np.ndarray:
+        """The float64 parameter vector, shape [N_PARAMS], that the kernel reads."""
+        p = np.empty(N_PARAMS, dtype=np.float64)
+        p[P_N] = self.n
+        p[P_LR_BIAS] = self.lr_bias
+        p[P_ARRIVAL] = self.p_arrival
+        p[P_MAX_TIREDNESS] = self.max_tiredness
+        p[P_FATIGUE_RATE] = self.fatigue_rate
+        p[P_REST_RECOVERY] = self.rest_recovery
+        p[P_FAILURE_DIVISOR] = self.failure_divisor
+        p[P_HUMAN_FOLLOW] = self.human_follow_prob
+        p[P_ROBOT_ACCURACY] = self.robot_accuracy
+        p[P_STEP_COST] = self.step_cost
+        p[P_DELIVERY_REWARD] = self.delivery_reward
+        return p
+
+
+def _describe_range(low, high, kind: str) -> str:
+    if low is not None and high is not None:
+        return f"{kind} from {low} to {high}"
+    if low is not None:
+        return f"{kind} >= {low}"
+    if high is not None:
+        return f"{kind} <= {high}"
+    return f"a finite {kind}"
+
+
+def _check_int(name: str, value, low: int | None, high: int | None) -> None:
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+    if ok and ((low is not None and value < low) or (high is not None and value > high)):
+        ok = False
+    if not ok:
+        raise ValueError(
+            f"{name}: got {value!r}; allowed: {_describe_range(low, high, 'an integer')}"
+        )
+
+
+def _check_real(name: str, value, low: float | None, high: float | None) -> None:
+    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    if ok:
+        ok = math.isfinite(value)
+    if ok and ((low is not None and value < low) or (high is not None and value > high)):
+        ok = False
+    if not ok:
+        raise ValueError(f"{name}: got {value!r}; allowed: {_describe_range(low, high, 'number')}")

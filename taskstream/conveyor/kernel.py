@@ -1,0 +1,347 @@
+"""The rules of one step (SPEC.md, "One step, in this order"), compiled, written once.
+
+A step is a deterministic function of the state, the joint action and four
+discrete *outcomes*: did the human fail, where did the human land, where did the
+robot land, did a box arrive. `apply_outcome` is that function. The probability
+of each outcome comes from `human_fail_prob`, `human_dest_prob`, `robot_dest_prob`
+and the arrival probability. The sampler (`sample_step`) and the exact
+enumeration (`enumerate_transitions`) are both built from these, so the
+simulator, the planners' rollouts and dynamic programming share one rulebook.
+
+States are int64 rows laid out as in `layout`; `p` is `ConveyorConfig.params()`.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .config import (
+    P_ARRIVAL,
+    P_DELIVERY_REWARD,
+    P_FAILURE_DIVISOR,
+    P_FATIGUE_RATE,
+    P_HUMAN_FOLLOW,
+    P_LR_BIAS,
+    P_MAX_TIREDNESS,
+    P_N,
+    P_REST_RECOVERY,
+    P_ROBOT_ACCURACY,
+    P_STEP_COST,
+)
+from .layout import (
+    BELT,
+    HUMAN_HAS_BOX,
+    HUMAN_POS,
+    HUMAN_TIME_SINCE_REST,
+    MISSED,
+    PACKED,
+    ROBOT_HAS_BOX,
+    ROBOT_POS,
+    STATE_SIZE,
+    TIME_STEP,
+    get_tiredness,
+    set_tiredness,
+)
+
+# Bits of the event mask a step returns.
+EV_HUMAN_FAILED = 1
+EV_COLLISION = 2
+EV_HUMAN_PICKUP = 4
+EV_ROBOT_PICKUP = 8
+EV_HUMAN_PUTDOWN = 16
+EV_ROBOT_PUTDOWN = 32
+EV_BOX_LOST = 64
+EV_ARRIVAL = 128
+EV_HUMAN_RESTED = 256
+
+#: `arrival` argument meaning "draw it as Bernoulli(p_arrival)".
+ARRIVAL_RANDOM = -1
+
+
+@njit(cache=True, inline="always")
+def belt_length(p):
+    return np.int64(p[P_N])
+
+
+@njit(cache=True)
+def human_fail_prob(s, p):
+    """Probability that the human's action has no effect this step."""
+    return get_tiredness(s) / p[P_FAILURE_DIVISOR]
+
+
+@njit(cache=True)
+def human_dest_prob(target, dest, p):
+    """P(human lands at cell dest | sent to cell target and did not fail).
+
+    follow_prob at the target outright, the rest spread evenly over the cells
+    from the target to lr_bias inclusive.
+    """
+    bias = np.int64(p[P_LR_BIAS])
+    low = min(target, bias)
+    high = max(target, bias)
+    if dest < low or dest > high:
+        return 0.0
+    follow = p[P_HUMAN_FOLLOW]
+    spread = (1.0 - follow) / (high - low + 1)
+    if dest == target:
+        return follow + spread
+    return spread
+
+
+@njit(cache=True)
+def robot_dest_prob(target, dest, p):
+    """P(robot's tentative cell is dest | sent to cell target): a neighbour off the belt
+    gives its share back to the target."""
+    n = belt_length(p)
+    side = (1.0 - p[P_ROBOT_ACCURACY]) / 2.0
+    if dest == target:
+        prob = p[P_ROBOT_ACCURACY]
+        if target == 0:
+            prob += side
+        if target == n - 1:
+            prob += side
+        return prob
+    if (dest == target - 1 or dest == target + 1) and 0 <= dest < n:
+        return side
+    return 0.0
+
+
+@njit(cache=True)
+def tiredness_after(time_since_rest, p):
+    return p[P_MAX_TIREDNESS] * (1.0 - math.exp(-p[P_FATIGUE_RATE] * time_since_rest))
+
+
+@njit(cache=True)
+def step_reward(next_state, p):
+    """r_t = -step_cost + delivery_reward * packed_t / t, t counted from 1."""
+    return -p[P_STEP_COST] + p[P_DELIVERY_REWARD] * next_state[PACKED] / next_state[TIME_STEP]
+
+
+@njit(cache=True)
+def apply_outcome(
+    s, out, robot_action, human_action, human_failed, human_dest, robot_dest, arrival, p
+):
+    """Write into `out` the successor of `s` for the given outcomes; return the event mask.
+
+    `human_dest` matters only for a human goto that did not fail, `robot_dest`
+    only for a robot goto. `out` may be `s` itself: every field is read first.
+    """
+    n = belt_length(p)
+    drop = n
+    robot_home = n + 2
+    pickup = n
+    goto_drop = n + 1
+    putdown = n + 2
+    rest = n + 3
+
+    h_pos = s[HUMAN_POS]
+    h_box = s[HUMAN_HAS_BOX]
+    tired = get_tiredness(s)
+    since_rest = s[HUMAN_TIME_SINCE_REST]
+    r_pos = s[ROBOT_POS]
+    r_box = s[ROBOT_HAS_BOX]
+    belt = s[BELT]
+    packed = s[PACKED]
+    missed = s[MISSED]
+    t = s[TIME_STEP] + 1
+
+    events = 0
+    taken = np.int64(0)  # bit mask of cells picked up this step
+    # 1. The human's outcome, which takes precedence.
+    rested = False
+    if human_failed:
+        events |= EV_HUMAN_FAILED
+    elif human_action < n:
+        h_pos = human_dest
+    elif human_action == goto_drop:
+        h_pos = drop
+    elif human_action == pickup:
+        if h_pos < n and h_box == 0 and (belt >> h_pos) & 1 == 1:
+            h_box = 1
+            taken |= np.int64(1) << h_pos
+            events |= EV_HUMAN_PICKUP
+    elif human_action == putdown:
+        if h_pos == drop and h_box == 1:
+            h_box = 0
+            packed += 1
+            events |= EV_HUMAN_PUTDOWN
+    elif human_action == rest:
+        rested = True
+        events |= EV_HUMAN_RESTED
+    if rested:
+        tired = max(0.0, tired - p[P_REST_RECOVERY])
+        since_rest = 0
+    else:
+        since_rest += 1
+        tired = tiredness_after(since_rest, p)
+
+    # 2. The robot's tentative outcome, from s alone.
+    r_new = r_pos
+    r_picks = False
+    r_puts = False
+    if robot_action < n:
+        r_new = robot_dest
+    elif robot_action == goto_drop:
+        r_new = drop
+    elif robot_action == pickup:
+        r_picks = r_pos < n and r_box == 0 and (belt >> r_pos) & 1 == 1
+    elif robot_action == putdown:
+        r_puts = r_pos == drop and r_box == 1
+
+    # 3. Collision: only final positions count.
+    if r_new == h_pos:
+        events |= EV_COLLISION
+        r_pos = robot_home
+    else:
+        r_pos = r_new
+        if r_picks:
+            r_box = 1
+            taken |= np.int64(1) << r_pos
+            events |= EV_ROBOT_PICKUP
+        if r_puts:
+            r_box = 0
+            packed += 1
+            events |= EV_ROBOT_PUTDOWN
+
+    # 4. The belt: picked boxes leave, the box at cell 0 falls off, all shift left.
+    belt &= ~taken
+    if belt & 1 == 1:
+        missed += 1
+        events |= EV_BOX_LOST
+    belt >>= 1
+    if arrival == 1:
+        belt |= np.int64(1) << (n - 1)
+        events |= EV_ARRIVAL
+
+    # 5. Counters.
+    out[HUMAN_POS] = h_pos
+    out[HUMAN_HAS_BOX] = h_box
+    set_tiredness(out, tired)
+    out[HUMAN_TIME_SINCE_REST] = since_rest
+    out[ROBOT_POS] = r_pos
+    out[ROBOT_HAS_BOX] = r_box
+    out[BELT] = belt
+    out[PACKED] = packed
+    out[MISSED] = missed
+    out[TIME_STEP] = t
+    return events
+
+
+@njit(cache=True)
+def _pick_cell(u, target, p, is_human):
+    """Inverse CDF over cells 0..n-1 of the human's or robot's landing distribution."""
+    n = belt_length(p)
+    acc = 0.0
+    last = target
+    for cell in range(n):
+        prob = human_dest_prob(target, cell, p) if is_human else robot_dest_prob(target, cell, p)
+        if prob > 0.0:
+            last = cell
+            acc += prob
+            if u < acc:
+                return cell
+    return last  # u beyond the rounded total: the last cell with mass
+
+
+@njit(cache=True)
+def sample_outcome_step(
+    s, out, robot_action, human_action, p, u_fail, u_human, u_robot, u_arrival, arrival
+):
+    """One sampled step from four uniforms in [0, 1); returns the event mask.
+
+    Each uniform drives one factor, so a fixed stream of uniforms gives common
+    random numbers whatever the actions are.
+    """
+    n = belt_length(p)
+    failed = u_fail < human_fail_prob(s, p)
+    h_dest = 0
+    if not failed and human_action < n:
+        h_dest = _pick_cell(u_human, human_action, p, True)
+    r_dest = 0
+    if robot_action < n:
+        r_dest = _pick_cell(u_robot, robot_action, p, False)
+    if arrival == ARRIVAL_RANDOM:
+        arrival = 1 if u_arrival < p[P_ARRIVAL] else 0
+    return apply_outcome(s, out, robot_action, human_action, failed, h_dest, r_dest, arrival, p)
+
+
+@njit(cache=True)
+def sample_step(s, out, robot_action, human_action, p, rng, arrival):
+    """One step drawing exactly four uniforms from the generator `rng`."""
+    u_fail = rng.random()
+    u_human = rng.random()
+    u_robot = rng.random()
+    u_arrival = rng.random()
+    return sample_outcome_step(
+        s, out, robot_action, human_action, p, u_fail, u_human, u_robot, u_arrival, arrival
+    )
+
+
+def max_outcomes(n: int) -> int:
+    """Upper bound on the distinct successors of one step: (fail + n cells) x 3 x 2."""
+    return (n + 1) * 3 * 2
+
+
+@njit(cache=True)
+def enumerate_transitions(
+    s, robot_action, human_action, p, arrival, out_states, out_probs, out_events
+):
+    """Every successor of `s` with its probability; equal successors merged.
+
+    Writes rows of `out_states` [M, STATE_SIZE], `out_probs` [M] and `out_events` [M]
+    (the events of the first outcome that led there) and returns the count used.
+    M must be at least `max_outcomes(n)`. Zero-probability outcomes are left out.
+    """
+    n = belt_length(p)
+    p_fail = human_fail_prob(s, p)
+    count = 0
+    scratch = np.empty(STATE_SIZE, dtype=np.int64)
+    for human_case in range(n + 1):  # 0: failed; 1 + c: landed at cell c (or acted)
+        failed = human_case == 0
+        if failed:
+            p_h = p_fail
+            h_dest = 0
+        elif human_action < n:
+            h_dest = human_case - 1
+            p_h = (1.0 - p_fail) * human_dest_prob(human_action, h_dest, p)
+        else:
+            if human_case > 1:
+                break
+            h_dest = 0
+            p_h = 1.0 - p_fail
+        if p_h <= 0.0:
+            continue
+        for robot_case in range(n if robot_action < n else 1):
+            if robot_action < n:
+                r_dest = robot_case
+                p_r = robot_dest_prob(robot_action, r_dest, p)
+            else:
+                r_dest = 0
+                p_r = 1.0
+            if p_r <= 0.0:
+                continue
+            for arrived in range(2):
+                if arrival == ARRIVAL_RANDOM:
+                    p_a = p[P_ARRIVAL] if arrived == 1 else 1.0 - p[P_ARRIVAL]
+                else:
+                    p_a = 1.0 if arrived == arrival else 0.0
+                if p_a <= 0.0:
+                    continue
+                prob = p_h * p_r * p_a
+                ev = apply_outcome(
+                    s, scratch, robot_action, human_action, failed, h_dest, r_dest, arrived, p
+                )
+                slot = count
+                for k in range(count):
+                    if np.all(out_states[k] == scratch):
+                        slot = k
+                        break
+                if slot == count:
+                    out_states[count, :] = scratch
+                    out_probs[count] = prob
+                    out_events[count] = ev
+                    count += 1
+                else:
+                    out_probs[slot] += prob
+    return count

@@ -1,0 +1,218 @@
+"""The friendly, immutable state, its JSON shape, and its flat encoding.
+
+`ConveyorState` is what users see and hand in; the kernel sees an int64 row
+(`layout`). `encode` and `decode` convert at the API boundary only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .actions import LOCATION_WORDS, location_index, location_name
+from .config import ConveyorConfig
+from .layout import (
+    BELT,
+    HUMAN_HAS_BOX,
+    HUMAN_POS,
+    HUMAN_TIME_SINCE_REST,
+    HUMAN_TIREDNESS,
+    MISSED,
+    PACKED,
+    ROBOT_HAS_BOX,
+    ROBOT_POS,
+    STATE_SIZE,
+    TIME_STEP,
+)
+
+Position = int | str
+
+
+@dataclass(frozen=True)
+class HumanState:
+    pos: Position = "human_home"
+    """A belt cell 0..n-1, "drop" or "human_home"."""
+    has_box: bool = False
+    tiredness: float = 0.0
+    """In [0, max_tiredness]; the human fails an action with probability tiredness / 10."""
+    time_since_rest: int = 0
+
+
+@dataclass(frozen=True)
+class RobotState:
+    pos: Position = "robot_home"
+    """A belt cell 0..n-1, "drop" or "robot_home"."""
+    has_box: bool = False
+
+
+@dataclass(frozen=True)
+class ConveyorState:
+    """One state of the scenario (SPEC.md, "State"); hashable, comparable, immutable."""
+
+    belt: tuple[int, ...]
+    """belt[j] is 1 if a box is at cell j; cell 0 is where boxes leave."""
+    human: HumanState = HumanState()
+    robot: RobotState = RobotState()
+    packed: int = 0
+    missed: int = 0
+    time_step: int = 0
+    """Steps taken so far."""
+
+    @property
+    def n(self) -> int:
+        return len(self.belt)
+
+    @classmethod
+    def initial(cls, n: int) -> ConveyorState:
+        return cls(belt=(0,) * n)
+
+    def to_dict(self) -> dict:
+        return {
+            "time_step": self.time_step,
+            "belt": list(self.belt),
+            "packed": self.packed,
+            "missed": self.missed,
+            "human": {
+                "pos": self.human.pos,
+                "has_box": self.human.has_box,
+                "tiredness": self.human.tiredness,
+                "time_since_rest": self.human.time_since_rest,
+            },
+            "robot": {"pos": self.robot.pos, "has_box": self.robot.has_box},
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict, config: ConveyorConfig | None = None) -> ConveyorState:
+        """Parse the JSON shape; reject anything impossible with the offending field named.
+
+        Without `config`, the belt's length sets n and the other limits are SPEC.md's.
+        """
+        _expect_keys("state", data, {"time_step", "belt", "packed", "missed", "human", "robot"})
+        belt = data["belt"]
+        if not isinstance(belt, (list, tuple)) or not all(b in (0, 1) for b in belt) or not belt:
+            raise ValueError(f"belt: got {belt!r}; allowed: a non-empty list of 0/1")
+        if config is None:
+            config = ConveyorConfig(n=len(belt))
+        elif len(belt) != config.n:
+            raise ValueError(f"belt: got {len(belt)} cells; allowed: exactly n = {config.n}")
+        human, robot = data["human"], data["robot"]
+        _expect_keys("human", human, {"pos", "has_box", "tiredness", "time_since_rest"})
+        _expect_keys("robot", robot, {"pos", "has_box"})
+        state = cls(
+            belt=tuple(int(b) for b in belt),
+            human=HumanState(
+                pos=human["pos"],
+                has_box=human["has_box"],
+                tiredness=human["tiredness"],
+                time_since_rest=human["time_since_rest"],
+            ),
+            robot=RobotState(pos=robot["pos"], has_box=robot["has_box"]),
+            packed=data["packed"],
+            missed=data["missed"],
+            time_step=data["time_step"],
+        )
+        validate_state(state, config)
+        return state
+
+
+def _expect_keys(where: str, data, keys: set[str]) -> None:
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: got {data!r}; allowed: an object with keys {sorted(keys)}")
+    missing, extra = keys - set(data), set(data) - keys
+    if missing or extra:
+        raise ValueError(
+            f"{where}: missing {sorted(missing)}, unknown {sorted(extra)}; "
+            f"allowed keys: {sorted(keys)}"
+        )
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+def validate_state(state: ConveyorState, config: ConveyorConfig) -> None:
+    """Raise ValueError, naming the field, if `state` cannot occur under `config`."""
+    n = config.n
+    if len(state.belt) != n or not all(b in (0, 1) for b in state.belt):
+        raise ValueError(f"belt: got {state.belt!r}; allowed: {n} entries of 0/1")
+    for name in ("packed", "missed", "time_step"):
+        value = getattr(state, name)
+        if not _is_int(value) or value < 0:
+            raise ValueError(f"{name}: got {value!r}; allowed: an integer >= 0")
+    for agent, own_home, other_home in (
+        ("human", "human_home", "robot_home"),
+        ("robot", "robot_home", "human_home"),
+    ):
+        part = getattr(state, agent)
+        pos = part.pos
+        if pos == other_home or not ((_is_int(pos) and 0 <= pos < n) or pos in ("drop", own_home)):
+            raise ValueError(
+                f"{agent}.pos: got {pos!r}; allowed: a belt cell 0 .. {n - 1}, 'drop' or "
+                f"'{own_home}'"
+            )
+        if not isinstance(part.has_box, (bool, np.bool_)):
+            raise ValueError(f"{agent}.has_box: got {part.has_box!r}; allowed: true or false")
+    if state.human.pos == state.robot.pos:
+        raise ValueError(
+            f"human.pos and robot.pos: both {state.human.pos!r}; the agents never share a location"
+        )
+    tired = state.human.tiredness
+    if (
+        not isinstance(tired, (int, float, np.integer, np.floating))
+        or isinstance(tired, bool)
+        or not math.isfinite(tired)
+        or not 0.0 <= tired <= config.max_tiredness
+    ):
+        raise ValueError(
+            f"human.tiredness: got {tired!r}; allowed: a number from 0 to {config.max_tiredness}"
+        )
+    since = state.human.time_since_rest
+    if not _is_int(since) or since < 0:
+        raise ValueError(f"human.time_since_rest: got {since!r}; allowed: an integer >= 0")
+
+
+def encode(state: ConveyorState, n: int) -> np.ndarray:
+    """The kernel's int64 row, shape [STATE_SIZE], for a validated state."""
+    s = np.zeros(STATE_SIZE, dtype=np.int64)
+    s[HUMAN_POS] = location_index(state.human.pos, n)
+    s[HUMAN_HAS_BOX] = int(state.human.has_box)
+    s.view(np.float64)[HUMAN_TIREDNESS] = float(state.human.tiredness)
+    s[HUMAN_TIME_SINCE_REST] = state.human.time_since_rest
+    s[ROBOT_POS] = location_index(state.robot.pos, n)
+    s[ROBOT_HAS_BOX] = int(state.robot.has_box)
+    s[BELT] = sum(1 << j for j, b in enumerate(state.belt) if b)
+    s[PACKED] = state.packed
+    s[MISSED] = state.missed
+    s[TIME_STEP] = state.time_step
+    return s
+
+
+def decode(s: np.ndarray, n: int) -> ConveyorState:
+    """The friendly state for a kernel row."""
+    belt = int(s[BELT])
+    return ConveyorState(
+        belt=tuple((belt >> j) & 1 for j in range(n)),
+        human=HumanState(
+            pos=location_name(int(s[HUMAN_POS]), n),
+            has_box=bool(s[HUMAN_HAS_BOX]),
+            tiredness=float(s.view(np.float64)[HUMAN_TIREDNESS]),
+            time_since_rest=int(s[HUMAN_TIME_SINCE_REST]),
+        ),
+        robot=RobotState(pos=location_name(int(s[ROBOT_POS]), n), has_box=bool(s[ROBOT_HAS_BOX])),
+        packed=int(s[PACKED]),
+        missed=int(s[MISSED]),
+        time_step=int(s[TIME_STEP]),
+    )
+
+
+__all__ = [
+    "ConveyorState",
+    "HumanState",
+    "RobotState",
+    "LOCATION_WORDS",
+    "encode",
+    "decode",
+    "validate_state",
+]

@@ -1,0 +1,149 @@
+"""One trial: a model, an allocator and an arrival source, run for a horizon.
+
+Randomness: `seed` is split (numpy SeedSequence) into three independent streams:
+arrivals, the step outcomes (four uniforms a step whatever the actions), and the
+allocator's own. So every allocator run with the same seed meets exactly the same
+environment: comparisons across allocators are paired.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .conveyor import ConveyorModel, ConveyorState, StepInfo, kernel, make_arrivals
+from .conveyor.arrivals import ArrivalSource
+
+
+@dataclass(frozen=True)
+class TraceStep:
+    """One step of a trial: the state the allocator saw, what it chose, what followed."""
+
+    state: ConveyorState
+    robot_action: str
+    human_action: str
+    reward: float
+    next_state: ConveyorState
+    info: StepInfo
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """Every metric of SPEC.md for one trial."""
+
+    total_reward: float
+    packed: int
+    missed: int
+    arrived: int
+    collisions: int
+    human_failures: int
+    human_rests: int
+    """Rest actions given to the human (whether or not they took effect)."""
+    robot_rests: int
+    steps: int
+    seed: int | None
+    decision_seconds: float
+    """Mean wall time of one allocator decision."""
+    deliveries: tuple[int, ...] = ()
+    """Boxes delivered at each step, step 1 first."""
+    trace: tuple[TraceStep, ...] | None = field(default=None, repr=False)
+
+    @property
+    def rests(self) -> int:
+        """The paper's rest count: rest actions of both agents."""
+        return self.human_rests + self.robot_rests
+
+    def metrics(self) -> dict:
+        """The numeric metrics as a flat dict (no trace)."""
+        row = {k: v for k, v in asdict(self).items() if k not in ("trace", "deliveries")}
+        row["rests"] = self.rests
+        return row
+
+
+def trial_streams(seed: int | None) -> tuple[np.random.Generator, np.random.Generator, int]:
+    """(arrivals generator, outcomes generator, allocator seed) for one trial's seed."""
+    arrivals_seq, outcomes_seq, allocator_seq = np.random.SeedSequence(seed).spawn(3)
+    allocator_seed = int(allocator_seq.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+    return np.random.default_rng(arrivals_seq), np.random.default_rng(outcomes_seq), allocator_seed
+
+
+def run_episode(
+    model: ConveyorModel,
+    allocator,
+    arrivals: ArrivalSource | str = "bernoulli",
+    seed: int | None = None,
+    horizon: int | None = None,
+    *,
+    trace: bool = False,
+    start: ConveyorState | None = None,
+) -> TrialRecord:
+    """Run one trial of `horizon` steps (default: the config's) and return its record."""
+    horizon = model.config.horizon if horizon is None else horizon
+    if not isinstance(horizon, int) or isinstance(horizon, bool) or horizon < 1:
+        raise ValueError(f"horizon: got {horizon!r}; allowed: an integer >= 1")
+    if not callable(getattr(allocator, "act", None)):
+        raise TypeError(f"allocator: {allocator!r} has no act(state) method")
+    source = make_arrivals(arrivals, model.config.p_arrival)
+    arrivals_rng, outcomes_rng, allocator_seed = trial_streams(seed)
+    arrival_bits = source.draw(horizon, arrivals_rng)
+    if callable(getattr(allocator, "reset", None)):
+        allocator.reset(allocator_seed)
+
+    state = model.initial_state() if start is None else start
+    s = model.encode(state)
+    nxt = np.empty_like(s)
+    params = model.params
+    total = 0.0
+    counts = dict(arrived=0, collisions=0, human_failures=0, human_rests=0, robot_rests=0)
+    deliveries = []
+    steps = []
+    thinking = 0.0
+    rest = model.n + 3
+    for t in range(horizon):
+        tic = time.perf_counter()
+        joint = allocator.act(state)
+        thinking += time.perf_counter() - tic
+        ra, ha = _joint_indices(model, joint, allocator)
+        events = kernel.sample_step(s, nxt, ra, ha, params, outcomes_rng, int(arrival_bits[t]))
+        reward = kernel.step_reward(nxt, params)
+        total += reward
+        info = StepInfo.from_events(events)
+        counts["arrived"] += info.arrived
+        counts["collisions"] += info.collision
+        counts["human_failures"] += info.human_failed
+        counts["human_rests"] += ha == rest
+        counts["robot_rests"] += ra == rest
+        deliveries.append(info.delivered)
+        next_state = model.decode(nxt)
+        if trace:
+            steps.append(
+                TraceStep(
+                    state, model.action_name(ra), model.action_name(ha), reward, next_state, info
+                )
+            )
+        s, nxt = nxt, s
+        state = next_state
+    return TrialRecord(
+        total_reward=total,
+        packed=state.packed - (0 if start is None else start.packed),
+        missed=state.missed - (0 if start is None else start.missed),
+        steps=horizon,
+        seed=seed,
+        decision_seconds=thinking / horizon,
+        deliveries=tuple(deliveries),
+        trace=tuple(steps) if trace else None,
+        **counts,
+    )
+
+
+def _joint_indices(model: ConveyorModel, joint, allocator) -> tuple[int, int]:
+    try:
+        robot, human = joint
+        return model.action_index(robot), model.action_index(human)
+    except (TypeError, ValueError) as err:
+        raise ValueError(
+            f"allocator {allocator!r} returned {joint!r}; allowed: a pair "
+            f"(robot_action, human_action) of action names or indices ({err})"
+        ) from None
