@@ -1,0 +1,45 @@
+"""The `taskstream` command line: one module a command, each adding its subparser.
+
+Bad input ends in one line naming the flag and what is allowed, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import episode
+from .common import CliError
+
+COMMANDS = (episode,)
+
+
+def build_parser(argv: list[str]) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="taskstream",
+        description="Task allocation for human-robot collaboration on a conveyor belt whose "
+        "boxes appear and fall off while the team works (SPEC.md's scenario).",
+        epilog="Run 'taskstream COMMAND --help' for a command's flags; with --allocator NAME "
+        "given, --help also lists that allocator's options.",
+    )
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for command in COMMANDS:
+        command.add_parser(commands, argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser(argv).parse_args(argv)
+    try:
+        return args.handler(args)
+    except CliError as err:
+        print(f"taskstream {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"taskstream {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
