@@ -26,7 +26,7 @@ RANDOM_CELL = -1
 NO_TARGET = -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _chores(pos, has_box, belt, n):
     """pickup / putdown / goto_drop by SPEC.md's shared rules, or -1 if none applies."""
     if pos < n and has_box == 0 and (belt >> pos) & 1 == 1:
@@ -38,7 +38,7 @@ def _chores(pos, has_box, belt, n):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def heuristic_choice(s, p, rest_threshold):
     """Algorithm 1: the human rests when tired, else works the next-step cell nearest its
     lr_bias; the robot takes the lowest next-step cell the human is not sent to."""
@@ -69,7 +69,7 @@ def heuristic_choice(s, p, rest_threshold):
     return robot, human
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def greedy_choice(s, p):
     """The paper's greedy: chase the box that leaves soonest, at its current cell; blind to
     the human's tiredness and bias and to the belt's motion; the human never rests."""
@@ -93,7 +93,7 @@ def greedy_choice(s, p):
     return robot, human
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def resolve_random_cell(robot, n, rng):
     if robot == RANDOM_CELL:
         return rng.integers(0, n)

@@ -64,13 +64,13 @@ def belt_length(p):
     return np.int64(p[P_N])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def human_fail_prob(s, p):
     """Probability that the human's action has no effect this step."""
     return get_tiredness(s) / p[P_FAILURE_DIVISOR]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def human_dest_prob(target, dest, p):
     """P(human lands at cell dest | sent to cell target and did not fail).
 
@@ -89,7 +89,7 @@ def human_dest_prob(target, dest, p):
     return spread
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def robot_dest_prob(target, dest, p):
     """P(robot's tentative cell is dest | sent to cell target): a neighbour off the belt
     gives its share back to the target."""
@@ -107,18 +107,18 @@ def robot_dest_prob(target, dest, p):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def tiredness_after(time_since_rest, p):
     return p[P_MAX_TIREDNESS] * (1.0 - math.exp(-p[P_FATIGUE_RATE] * time_since_rest))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def step_reward(next_state, p):
     """r_t = -step_cost + delivery_reward * packed_t / t, t counted from 1."""
     return -p[P_STEP_COST] + p[P_DELIVERY_REWARD] * next_state[PACKED] / next_state[TIME_STEP]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def apply_outcome(
     s, out, robot_action, human_action, human_failed, human_dest, robot_dest, arrival, p
 ):
@@ -228,7 +228,7 @@ def apply_outcome(
     return events
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _pick_cell(u, target, p, is_human):
     """Inverse CDF over cells 0..n-1 of the human's or robot's landing distribution."""
     n = belt_length(p)
@@ -244,7 +244,7 @@ def _pick_cell(u, target, p, is_human):
     return last  # u beyond the rounded total: the last cell with mass
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sample_outcome_step(
     s, out, robot_action, human_action, p, u_fail, u_human, u_robot, u_arrival, arrival
 ):
@@ -266,7 +266,7 @@ def sample_outcome_step(
     return apply_outcome(s, out, robot_action, human_action, failed, h_dest, r_dest, arrival, p)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sample_step(s, out, robot_action, human_action, p, rng, arrival):
     """One step drawing exactly four uniforms from the generator `rng`."""
     u_fail = rng.random()

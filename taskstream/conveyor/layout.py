@@ -9,6 +9,8 @@ hashable as bytes, storable in a tree's preallocated [nodes, STATE_SIZE] table.
 
 import numpy as np
 from numba import njit
+from numba.core import types
+from numba.extending import intrinsic
 
 HUMAN_POS = 0
 HUMAN_HAS_BOX = 1
@@ -23,14 +25,36 @@ TIME_STEP = 9
 STATE_SIZE = 10
 
 
+@intrinsic
+def _bits_as_float(typingctx, bits):
+    """Reinterpret an int64 as the float64 with the same bits (one LLVM bitcast, no copy)."""
+    signature = types.float64(types.int64)
+
+    def codegen(context, builder, sig, args):
+        return builder.bitcast(args[0], context.get_value_type(types.float64))
+
+    return signature, codegen
+
+
+@intrinsic
+def _float_as_bits(typingctx, value):
+    """Reinterpret a float64 as the int64 with the same bits."""
+    signature = types.int64(types.float64)
+
+    def codegen(context, builder, sig, args):
+        return builder.bitcast(args[0], context.get_value_type(types.int64))
+
+    return signature, codegen
+
+
 @njit(cache=True, inline="always")
 def get_tiredness(s):
-    return s.view(np.float64)[HUMAN_TIREDNESS]
+    return _bits_as_float(s[HUMAN_TIREDNESS])
 
 
 @njit(cache=True, inline="always")
 def set_tiredness(s, value):
-    s.view(np.float64)[HUMAN_TIREDNESS] = value
+    s[HUMAN_TIREDNESS] = _float_as_bits(np.float64(value))
 
 
 @njit(cache=True, inline="always")

@@ -1,0 +1,184 @@
+"""The paper's allocator: Monte-Carlo Tree Search with UCB1 over joint actions.
+
+Stochastic outcomes are handled by sampling successors through the model; each
+distinct successor of an edge becomes its own node. Leaves are valued by a
+discounted rollout of random or heuristic (Algorithm 1) actions. The budget is
+a number of iterations (reproducible: the same seed gives the same decisions)
+or a wall-clock time limit per decision.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..conveyor import ConveyorModel, ConveyorState
+from .base import Allocator
+from .mcts_search import (
+    ROLLOUT_HEURISTIC,
+    ROLLOUT_RANDOM,
+    best_root_action,
+    init_tree,
+    run_iterations,
+)
+from .mcts_tree import SearchTree
+
+ROLLOUTS = {"random": ROLLOUT_RANDOM, "heuristic": ROLLOUT_HEURISTIC}
+
+
+@dataclass(frozen=True)
+class MctsConfig:
+    """Settings of the search; SPEC.md's defaults."""
+
+    rollout: str = "random"
+    iterations: int | None = None
+    time_limit: float | None = None
+    exploration: float = 10.0
+    max_depth: int = 20
+    discount: float = 0.85
+    rollout_depth: int = 20
+    rest_threshold: float = 3.0
+
+    def __post_init__(self) -> None:
+        if self.rollout not in ROLLOUTS:
+            raise ValueError(
+                f"rollout: got {self.rollout!r}; allowed: {', '.join(repr(r) for r in ROLLOUTS)}"
+            )
+        if self.iterations is None and self.time_limit is None:
+            raise ValueError("iterations / time_limit: give one of them (a budget per decision)")
+        if self.iterations is not None and self.time_limit is not None:
+            raise ValueError("iterations / time_limit: give only one of them")
+        if self.iterations is not None and not (_is_int(self.iterations) and self.iterations >= 1):
+            raise ValueError(f"iterations: got {self.iterations!r}; allowed: an integer >= 1")
+        if self.time_limit is not None and not (
+            _is_real(self.time_limit) and 0 < self.time_limit < math.inf
+        ):
+            raise ValueError(f"time_limit: got {self.time_limit!r}; allowed: seconds > 0")
+        if not (_is_real(self.exploration) and self.exploration >= 0):
+            raise ValueError(f"exploration: got {self.exploration!r}; allowed: a number >= 0")
+        if not (_is_int(self.max_depth) and self.max_depth >= 1):
+            raise ValueError(f"max_depth: got {self.max_depth!r}; allowed: an integer >= 1")
+        if not (_is_real(self.discount) and 0 <= self.discount <= 1):
+            raise ValueError(f"discount: got {self.discount!r}; allowed: a number from 0 to 1")
+        if not (_is_int(self.rollout_depth) and self.rollout_depth >= 0):
+            raise ValueError(f"rollout_depth: got {self.rollout_depth!r}; allowed: an integer >= 0")
+        if not _is_real(self.rest_threshold):
+            raise ValueError(f"rest_threshold: got {self.rest_threshold!r}; allowed: a number")
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+def _is_real(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
+@dataclass(frozen=True)
+class RootStats:
+    """Why the search chose what it chose: the root's most visited joint actions."""
+
+    iterations: int
+    seconds: float
+    nodes: int
+    best: tuple[tuple[str, str, int, float], ...]
+    """(robot action, human action, visits, mean discounted return), most visited first."""
+
+
+class MctsAllocator(Allocator):
+    """UCB1 tree search over the (n + 4)^2 joint actions (SPEC.md, "MCTS")."""
+
+    name = "mcts"
+
+    def __init__(
+        self,
+        model: ConveyorModel,
+        seed: int | None = None,
+        *,
+        rollout: str = "random",
+        iterations: int | None = None,
+        time_limit: float | None = None,
+        exploration: float = 10.0,
+        max_depth: int = 20,
+        discount: float = 0.85,
+        rollout_depth: int = 20,
+        rest_threshold: float = 3.0,
+    ) -> None:
+        if iterations is None and time_limit is None:
+            iterations = 1000
+        self.settings = MctsConfig(
+            rollout=rollout,
+            iterations=iterations,
+            time_limit=time_limit,
+            exploration=exploration,
+            max_depth=max_depth,
+            discount=discount,
+            rollout_depth=rollout_depth,
+            rest_threshold=rest_threshold,
+        )
+        self.tree = SearchTree(iterations + 1 if iterations else 4096)
+        self.last: RootStats | None = None
+        super().__init__(model, seed)
+
+    def __repr__(self) -> str:
+        s = self.settings
+        budget = f"iterations={s.iterations}" if s.iterations else f"time_limit={s.time_limit}"
+        return f"MctsAllocator(n={self.model.n}, rollout={s.rollout!r}, {budget})"
+
+    def act(self, state: ConveyorState) -> tuple[int, int]:
+        root = self.model.encode(state)
+        return self.search(root)
+
+    def search(self, root: np.ndarray) -> tuple[int, int]:
+        """Search from a kernel state row; return the joint action as (robot, human) indices."""
+        s = self.settings
+        tree = self.tree
+        k = self.model.n_actions
+        order = self.rng.permutation(k * k).astype(np.int64)
+        start = time.perf_counter()
+        init_tree(tree.nodes, tree.states, tree.counts, root)
+        done = 0
+        if s.iterations is not None:
+            tree.ensure(s.iterations + 1)
+            self._run(order, s.iterations)
+            done = s.iterations
+        else:
+            deadline = start + s.time_limit
+            chunk = 64
+            while True:
+                tree.ensure(tree.n_nodes + chunk + 1)
+                tic = time.perf_counter()
+                self._run(order, chunk)
+                done += chunk
+                now = time.perf_counter()
+                left = deadline - now
+                if left <= 0:
+                    break
+                rate = chunk / max(now - tic, 1e-9)
+                chunk = int(max(16, min(rate * left, rate * 0.005)))
+        joint = int(best_root_action(tree.nodes, tree.edges, tree.edge_value))
+        self.last = self._stats(done, time.perf_counter() - start)
+        return joint // k, joint % k
+
+    def _run(self, order: np.ndarray, iterations: int) -> None:
+        s, tree = self.settings, self.tree
+        run_iterations(
+            tree.nodes, tree.states, tree.edges, tree.edge_value, tree.counts, order,
+            self.model.params, iterations, float(s.exploration), int(s.max_depth),
+            float(s.discount), ROLLOUTS[s.rollout], int(s.rollout_depth),
+            float(s.rest_threshold), self.rng,
+        )  # fmt: skip
+
+    def _stats(self, iterations: int, seconds: float, top: int = 5) -> RootStats:
+        k = self.model.n_actions
+        names = self.model.action_names
+        edges = sorted(self.tree.root_edges(), key=lambda e: (-e[1], -e[2]))[:top]
+        return RootStats(
+            iterations=iterations,
+            seconds=seconds,
+            nodes=self.tree.n_nodes,
+            best=tuple((names[a // k], names[a % k], v, m) for a, v, m in edges),
+        )
