@@ -64,6 +64,19 @@ def belt_length(p):
     return np.int64(p[P_N])
 
 
+@njit(cache=True, inline="always")
+def can_pickup(pos, has_box, belt, n):
+    """pickup's precondition: at a belt cell whose box is there at the start of the step,
+    holding nothing."""
+    return pos < n and has_box == 0 and (belt >> pos) & 1 == 1
+
+
+@njit(cache=True, inline="always")
+def can_putdown(pos, has_box, n):
+    """putdown's precondition: at the drop-off (location n) holding a box."""
+    return pos == n and has_box == 1
+
+
 @njit(cache=True)
 def human_fail_prob(s, p):
     """Probability that the human's action has no effect this step."""
@@ -157,12 +170,12 @@ def apply_outcome(
     elif human_action == goto_drop:
         h_pos = drop
     elif human_action == pickup:
-        if h_pos < n and h_box == 0 and (belt >> h_pos) & 1 == 1:
+        if can_pickup(h_pos, h_box, belt, n):
             h_box = 1
             taken |= np.int64(1) << h_pos
             events |= EV_HUMAN_PICKUP
     elif human_action == putdown:
-        if h_pos == drop and h_box == 1:
+        if can_putdown(h_pos, h_box, n):
             h_box = 0
             packed += 1
             events |= EV_HUMAN_PUTDOWN
@@ -185,9 +198,9 @@ def apply_outcome(
     elif robot_action == goto_drop:
         r_new = drop
     elif robot_action == pickup:
-        r_picks = r_pos < n and r_box == 0 and (belt >> r_pos) & 1 == 1
+        r_picks = can_pickup(r_pos, r_box, belt, n)
     elif robot_action == putdown:
-        r_puts = r_pos == drop and r_box == 1
+        r_puts = can_putdown(r_pos, r_box, n)
 
     # 3. Collision: only final positions count.
     if r_new == h_pos:
