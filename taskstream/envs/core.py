@@ -1,0 +1,149 @@
+"""The episode both environments wrap: a state row stepped by the compiled kernel.
+
+`EpisodeCore` holds the kernel's int64 state row, the episode's arrival bits and
+the spaces; it has no rule of its own (each step is one `kernel.sample_step`, the
+reward is `kernel.step_reward`, the masks are `conveyor.masks`). The Gymnasium and
+PettingZoo envs differ only in how they hand actions in and results out.
+
+Randomness: `reset(rng)` draws the episode's arrival bits from `rng` (for
+Bernoulli arrivals, `horizon` uniforms at once; a fixed sequence draws nothing),
+then every step draws four uniforms from the same `rng`. So an env reset with
+seed s follows exactly `ConveyorModel.step` driven by `np.random.default_rng(s)`
+after `source.draw(horizon, rng)`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+
+from ..conveyor import ConveyorConfig, ConveyorModel, ConveyorState, StepInfo, kernel
+from ..conveyor.arrivals import FixedArrivals, make_arrivals
+from ..conveyor.layout import (
+    BELT,
+    HUMAN_HAS_BOX,
+    HUMAN_POS,
+    HUMAN_TIME_SINCE_REST,
+    MISSED,
+    PACKED,
+    ROBOT_HAS_BOX,
+    ROBOT_POS,
+    TIME_STEP,
+    get_tiredness,
+)
+from ..conveyor.masks import action_masks
+from .frame import draw_frame
+
+RENDER_MODES = ("ansi", "rgb_array")
+
+
+def make_config(fields: dict) -> ConveyorConfig:
+    """The scenario from an env's keyword arguments; an unknown one is a ValueError."""
+    return ConveyorConfig.from_dict(fields)
+
+
+def observation_space(config: ConveyorConfig) -> spaces.Dict:
+    """The whole SPEC.md state as a Dict space (keys documented in docs/envs.md).
+
+    Positions use the kernel's location indices (cells 0..n-1, drop n, human home
+    n+1, robot home n+2). Counters are bounded by the horizon: each grows by at most
+    one a step from 0.
+    """
+    n, horizon = config.n, config.horizon
+    return spaces.Dict(
+        {
+            "belt": spaces.MultiBinary(n),
+            "human_has_box": spaces.Discrete(2),
+            "human_lr_bias": spaces.Discrete(n),
+            "human_pos": spaces.Discrete(n + 3),
+            "human_tiredness": spaces.Box(0.0, config.max_tiredness, shape=(1,), dtype=np.float64),
+            "human_time_since_rest": spaces.Discrete(horizon + 1),
+            "missed": spaces.Discrete(horizon + 1),
+            "packed": spaces.Discrete(horizon + 1),
+            "robot_has_box": spaces.Discrete(2),
+            "robot_pos": spaces.Discrete(n + 3),
+            "time_step": spaces.Discrete(horizon + 1),
+        }
+    )
+
+
+class EpisodeCore:
+    """One configuration's episode: reset, step, observe, draw."""
+
+    def __init__(self, config: ConveyorConfig, arrivals) -> None:
+        self.model = ConveyorModel(config)
+        self.config = config
+        self.n = config.n
+        self.horizon = config.horizon
+        self.source = make_arrivals(arrivals, config.p_arrival)
+        if isinstance(self.source, FixedArrivals):
+            self.source.draw(self.horizon)  # a sequence shorter than the horizon: ValueError
+        self.params = self.model.params
+        self.row = self.model.encode(self.model.initial_state())
+        self._next = np.empty_like(self.row)
+        self.arrival_bits = np.zeros(self.horizon, dtype=np.int64)
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self.row = self.model.encode(self.model.initial_state())
+        self.arrival_bits = self.source.draw(self.horizon, rng)
+
+    @property
+    def time_step(self) -> int:
+        return int(self.row[TIME_STEP])
+
+    @property
+    def done(self) -> bool:
+        return self.time_step >= self.horizon
+
+    def step(self, robot_action, human_action, rng: np.random.Generator) -> tuple[float, StepInfo]:
+        """One kernel step; actions are indices or names. Returns (reward, what happened)."""
+        if self.done:
+            raise RuntimeError(
+                f"the episode ended at its horizon ({self.horizon} steps); call reset() first"
+            )
+        ra = self.model.action_index(robot_action)
+        ha = self.model.action_index(human_action)
+        arrival = int(self.arrival_bits[self.time_step])
+        events = kernel.sample_step(self.row, self._next, ra, ha, self.params, rng, arrival)
+        self.row, self._next = self._next, self.row
+        return float(kernel.step_reward(self.row, self.params)), StepInfo.from_events(events)
+
+    @property
+    def state(self) -> ConveyorState:
+        return self.model.decode(self.row)
+
+    def observation(self) -> dict:
+        """A fresh observation of the current row (no array is shared between calls)."""
+        s = self.row
+        return {
+            "belt": np.array([(s[BELT] >> j) & 1 for j in range(self.n)], dtype=np.int8),
+            "human_has_box": np.int64(s[HUMAN_HAS_BOX]),
+            "human_lr_bias": np.int64(self.config.lr_bias),
+            "human_pos": np.int64(s[HUMAN_POS]),
+            "human_tiredness": np.array([get_tiredness(s)], dtype=np.float64),
+            "human_time_since_rest": np.int64(s[HUMAN_TIME_SINCE_REST]),
+            "missed": np.int64(s[MISSED]),
+            "packed": np.int64(s[PACKED]),
+            "robot_has_box": np.int64(s[ROBOT_HAS_BOX]),
+            "robot_pos": np.int64(s[ROBOT_POS]),
+            "time_step": np.int64(s[TIME_STEP]),
+        }
+
+    def masks(self) -> np.ndarray:
+        """int8 [2, n + 4]: row 0 the robot's useful actions, row 1 the human's."""
+        return action_masks(self.row, self.params)
+
+    def render(self, mode: str | None):
+        if mode == "ansi":
+            return self.model.render(self.state)
+        if mode == "rgb_array":
+            return draw_frame(self.state, self.config.max_tiredness)
+        return None
+
+
+def check_render_mode(render_mode: str | None) -> str | None:
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ValueError(
+            f"render_mode: got {render_mode!r}; allowed: None, {', '.join(map(repr, RENDER_MODES))}"
+        )
+    return render_mode
