@@ -50,7 +50,7 @@ class ConveyorEnv(gym.Env):
     | human_has_box | Discrete(2) | the human holds a box |
     | human_lr_bias | Discrete(n) | the cell the human drifts towards (fixed) |
     | human_pos | Discrete(n + 3) | the human's location (never n+2) |
-    | human_tiredness | Box(0, max_tiredness, (1,), float64) | fails with p = tiredness / 10 |
+    | human_tiredness | Box(0, max_tiredness, (1,)) float64 | P(fail) = it / failure_divisor |
     | human_time_since_rest | Discrete(horizon + 1) | steps since the last rest |
     | missed | Discrete(horizon + 1) | boxes lost off the belt |
     | packed | Discrete(horizon + 1) | boxes delivered |
