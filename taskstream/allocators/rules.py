@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit
 
 from ..conveyor.config import P_LR_BIAS, P_N
+from ..conveyor.kernel import can_pickup, can_putdown
 from ..conveyor.layout import (
     BELT,
     HUMAN_HAS_BOX,
@@ -29,9 +30,9 @@ NO_TARGET = -1
 @njit(cache=True, inline="always")
 def _chores(pos, has_box, belt, n):
     """pickup / putdown / goto_drop by SPEC.md's shared rules, or -1 if none applies."""
-    if pos < n and has_box == 0 and (belt >> pos) & 1 == 1:
+    if can_pickup(pos, has_box, belt, n):
         return n  # pickup
-    if pos == n and has_box == 1:
+    if can_putdown(pos, has_box, n):
         return n + 2  # putdown
     if has_box == 1:
         return n + 1  # goto_drop
