@@ -27,6 +27,9 @@ from .mcts_search import (
 from .mcts_tree import SearchTree
 
 ROLLOUTS = {"random": ROLLOUT_RANDOM, "heuristic": ROLLOUT_HEURISTIC}
+#: Which untried joint action a node expands first: the rollout policy's own action
+#: ("rollout"), or the next one of a random permutation ("random").
+EXPANSIONS = ("rollout", "random")
 
 
 @dataclass(frozen=True)
@@ -41,6 +44,7 @@ class MctsConfig:
     discount: float = 0.85
     rollout_depth: int = 20
     rest_threshold: float = 3.0
+    expand_first: str = "rollout"
 
     def __post_init__(self) -> None:
         if self.rollout not in ROLLOUTS:
@@ -65,6 +69,11 @@ class MctsConfig:
             raise ValueError(f"discount: got {self.discount!r}; allowed: a number from 0 to 1")
         if not (_is_int(self.rollout_depth) and self.rollout_depth >= 0):
             raise ValueError(f"rollout_depth: got {self.rollout_depth!r}; allowed: an integer >= 0")
+        if self.expand_first not in EXPANSIONS:
+            raise ValueError(
+                f"expand_first: got {self.expand_first!r}; allowed: "
+                f"{', '.join(repr(e) for e in EXPANSIONS)}"
+            )
         if not _is_real(self.rest_threshold):
             raise ValueError(f"rest_threshold: got {self.rest_threshold!r}; allowed: a number")
 
@@ -106,6 +115,7 @@ class MctsAllocator(Allocator):
         discount: float = 0.85,
         rollout_depth: int = 20,
         rest_threshold: float = 3.0,
+        expand_first: str = "rollout",
     ) -> None:
         if iterations is None and time_limit is None:
             iterations = 1000
@@ -118,6 +128,7 @@ class MctsAllocator(Allocator):
             discount=discount,
             rollout_depth=rollout_depth,
             rest_threshold=rest_threshold,
+            expand_first=expand_first,
         )
         self.tree = SearchTree(iterations + 1 if iterations else 4096)
         self.last: RootStats | None = None
@@ -169,7 +180,7 @@ class MctsAllocator(Allocator):
             tree.nodes, tree.states, tree.edges, tree.edge_value, tree.counts, order,
             self.model.params, iterations, float(s.exploration), int(s.max_depth),
             float(s.discount), ROLLOUTS[s.rollout], int(s.rollout_depth),
-            float(s.rest_threshold), self.rng,
+            float(s.rest_threshold), s.expand_first == "rollout", self.rng,
         )  # fmt: skip
 
     def _stats(self, iterations: int, seconds: float, top: int = 5) -> RootStats:

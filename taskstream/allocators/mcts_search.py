@@ -21,7 +21,9 @@ from .mcts_tree import (
     E_FIRST_CHILD,
     E_NEXT_EDGE,
     E_VISITS,
+    N_CURSOR,
     N_DEPTH,
+    N_FIRST_ACTION,
     N_FIRST_EDGE,
     N_NEXT_SIBLING,
     N_ORDER_OFFSET,
@@ -68,6 +70,8 @@ def _new_node(nodes, states, counts, state, depth, offset):
     nodes[node, N_TRIED] = 0
     nodes[node, N_NEXT_SIBLING] = NONE
     nodes[node, N_ORDER_OFFSET] = offset
+    nodes[node, N_CURSOR] = 0
+    nodes[node, N_FIRST_ACTION] = NONE
     states[node, :] = state
     return node
 
@@ -84,6 +88,31 @@ def _new_edge(nodes, edges, edge_value, counts, node, action):
     nodes[node, N_FIRST_EDGE] = e
     nodes[node, N_TRIED] += 1
     return e
+
+
+@njit(cache=True, inline="always")
+def _next_untried(
+    nodes, node, state, order, p, n_actions, rollout, rest_threshold, rollout_first, rng
+):
+    """The joint action a node expands next.
+
+    With `rollout_first`, a node's first expansion is the rollout policy's own
+    action, so a fresh node is first valued by following that policy from it;
+    then the permutation `order` from the node's offset, skipping that action.
+    """
+    n_joint = n_actions * n_actions
+    if rollout_first and nodes[node, N_TRIED] == 0:
+        robot, human = rollout_action(state, p, n_actions, rollout, rest_threshold, rng)
+        action = robot * n_actions + human
+        nodes[node, N_FIRST_ACTION] = action
+        return action
+    offset = nodes[node, N_ORDER_OFFSET]
+    action = order[(offset + nodes[node, N_CURSOR]) % n_joint]
+    nodes[node, N_CURSOR] += 1
+    if action == nodes[node, N_FIRST_ACTION]:
+        action = order[(offset + nodes[node, N_CURSOR]) % n_joint]
+        nodes[node, N_CURSOR] += 1
+    return action
 
 
 @njit(cache=True, inline="always")
@@ -142,13 +171,15 @@ def run_iterations(
     rollout,
     rollout_depth,
     rest_threshold,
+    rollout_first,
     rng,
 ):
     """Run `iterations` MCTS iterations on the tree rooted at node ROOT.
 
     `order` [A] is a permutation of the joint actions; a node tries its untried
-    actions in that order, starting at its own random offset. The tree must have
-    room for `iterations` more nodes and edges.
+    actions in that order, starting at its own random offset (after the rollout
+    policy's action, with `rollout_first`). The tree must have room for
+    `iterations` more nodes and edges.
     """
     n_actions = np.int64(p[P_N]) + 4
     n_joint = n_actions * n_actions
@@ -171,7 +202,18 @@ def run_iterations(
             tried = nodes[node, N_TRIED]
             expanding = tried < n_joint
             if expanding:
-                action = order[(nodes[node, N_ORDER_OFFSET] + tried) % n_joint]
+                action = _next_untried(
+                    nodes,
+                    node,
+                    cur,
+                    order,
+                    p,
+                    n_actions,
+                    rollout,
+                    rest_threshold,
+                    rollout_first,
+                    rng,
+                )
                 e = _new_edge(nodes, edges, edge_value, counts, node, action)
             else:
                 e = _ucb_edge(nodes, edges, edge_value, node, exploration)

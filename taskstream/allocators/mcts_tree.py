@@ -22,10 +22,12 @@ NONE = -1
 N_VISITS = 0
 N_DEPTH = 1
 N_FIRST_EDGE = 2
-N_TRIED = 3  # edges created so far: the next untried action is the N_TRIED-th in its order
+N_TRIED = 3  # edges created so far; the node is fully expanded when all joint actions are
 N_NEXT_SIBLING = 4
 N_ORDER_OFFSET = 5  # where this node starts in the search's action permutation
-NODE_FIELDS = 6
+N_CURSOR = 6  # how far along that permutation its expansions have gone
+N_FIRST_ACTION = 7  # the joint action expanded first (the rollout policy's), or NONE
+NODE_FIELDS = 8
 
 # Columns of `edges` [E, EDGE_FIELDS], int64.
 E_ACTION = 0  # joint action index: robot * (n + 4) + human
