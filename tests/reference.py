@@ -1,0 +1,241 @@
+"""A slow, plain reading of SPEC.md, to test the compiled kernel and rules against.
+
+Written from SPEC.md alone (not from the kernel), in the order SPEC.md gives:
+human outcome, robot tentative outcome, collision, belt, counters, reward.
+Probabilities are exact fractions (of the float parameters' exact binary values);
+tiredness is the one real number and stays a float.
+
+Positions are as in `ConveyorState`: a belt cell 0..n-1 (int), "drop",
+"human_home" or "robot_home". Actions are indices: goto_i = i, pickup = n,
+goto_drop = n + 1, putdown = n + 2, rest = n + 3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from fractions import Fraction
+
+from taskstream.conveyor import ConveyorConfig, ConveyorState, HumanState, RobotState
+
+DROP = "drop"
+HUMAN_HOME = "human_home"
+ROBOT_HOME = "robot_home"
+RANDOM_CELL = -1
+
+
+def action_kind(action: int, n: int) -> tuple[str, int | None]:
+    """("goto", i) for goto_i, else (word, None)."""
+    if 0 <= action < n:
+        return "goto", action
+    words = {n: "pickup", n + 1: "goto_drop", n + 2: "putdown", n + 3: "rest"}
+    return words[action], None
+
+
+def can_pickup(pos, has_box: bool, belt) -> bool:
+    return isinstance(pos, int) and not has_box and belt[pos] == 1
+
+
+def can_putdown(pos, has_box: bool) -> bool:
+    return pos == DROP and has_box
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    """One way an agent's action can turn out."""
+
+    pos: object
+    has_box: bool
+    picked: int | None = None  # the cell whose box it picked up
+    delivered: bool = False
+    rested: bool = False
+    failed: bool = False
+
+
+def human_outcomes(config: ConveyorConfig, state: ConveyorState, action: int):
+    """[(probability, _Outcome)] of the human's action (SPEC.md step 1, without fatigue)."""
+    h, n = state.human, config.n
+    fail = Fraction(h.tiredness) / Fraction(config.failure_divisor)
+    stay = _Outcome(h.pos, h.has_box, failed=True)
+    out = [(fail, stay)]
+    act = 1 - fail
+    kind, target = action_kind(action, n)
+    if kind == "goto":
+        b = config.lr_bias
+        cells = range(min(target, b), max(target, b) + 1)
+        follow = Fraction(config.human_follow_prob)
+        share = (1 - follow) / len(cells)
+        for j in cells:
+            out.append((act * (share + (follow if j == target else 0)), _Outcome(j, h.has_box)))
+    elif kind == "pickup":
+        if can_pickup(h.pos, h.has_box, state.belt):
+            out.append((act, _Outcome(h.pos, True, picked=h.pos)))
+        else:
+            out.append((act, _Outcome(h.pos, h.has_box)))
+    elif kind == "goto_drop":
+        out.append((act, _Outcome(DROP, h.has_box)))
+    elif kind == "putdown":
+        if can_putdown(h.pos, h.has_box):
+            out.append((act, _Outcome(h.pos, False, delivered=True)))
+        else:
+            out.append((act, _Outcome(h.pos, h.has_box)))
+    else:  # rest
+        out.append((act, _Outcome(h.pos, h.has_box, rested=True)))
+    return [(p, o) for p, o in out if p != 0]
+
+
+def fatigue(config: ConveyorConfig, human: HumanState, rested: bool) -> tuple[float, int]:
+    """(tiredness, time_since_rest) after the step (SPEC.md step 1, fatigue)."""
+    if rested:
+        return max(0.0, human.tiredness - config.rest_recovery), 0
+    since = human.time_since_rest + 1
+    return config.max_tiredness * (1.0 - math.exp(-config.fatigue_rate * since)), since
+
+
+def robot_outcomes(config: ConveyorConfig, state: ConveyorState, action: int):
+    """[(probability, _Outcome)] of the robot's tentative outcome, from s alone (step 2)."""
+    r, n = state.robot, config.n
+    kind, target = action_kind(action, n)
+    if kind == "goto":
+        acc = Fraction(config.robot_accuracy)
+        side = (1 - acc) / 2
+        probs = {target: acc}
+        for j in (target - 1, target + 1):
+            where = j if 0 <= j < n else target
+            probs[where] = probs.get(where, 0) + side
+        out = [(p, _Outcome(j, r.has_box)) for j, p in probs.items()]
+    elif kind == "pickup" and can_pickup(r.pos, r.has_box, state.belt):
+        out = [(Fraction(1), _Outcome(r.pos, True, picked=r.pos))]
+    elif kind == "putdown" and can_putdown(r.pos, r.has_box):
+        out = [(Fraction(1), _Outcome(r.pos, False, delivered=True))]
+    elif kind == "goto_drop":
+        out = [(Fraction(1), _Outcome(DROP, r.has_box))]
+    else:  # rest, or a pickup / putdown whose precondition fails
+        out = [(Fraction(1), _Outcome(r.pos, r.has_box))]
+    return [(p, o) for p, o in out if p != 0]
+
+
+def arrival_outcomes(config: ConveyorConfig, arrival: int | None):
+    if arrival is None:
+        p = Fraction(config.p_arrival)
+        return [(q, a) for q, a in ((1 - p, 0), (p, 1)) if q != 0]
+    return [(Fraction(1), int(arrival))]
+
+
+def combine(config, state, ho: _Outcome, ro: _Outcome, arrival: int) -> ConveyorState:
+    """The next state for one human outcome, robot outcome and arrival (steps 1 and 3-5)."""
+    collision = ro.pos == ho.pos
+    if collision:
+        ro = _Outcome(ROBOT_HOME, state.robot.has_box)
+    belt = list(state.belt)
+    for picked in (ho.picked, ro.picked):
+        if picked is not None:
+            belt[picked] = 0
+    lost = belt[0]
+    belt = belt[1:] + [arrival]
+    tiredness, since = fatigue(config, state.human, ho.rested)
+    return ConveyorState(
+        belt=tuple(belt),
+        human=replace(
+            state.human,
+            pos=ho.pos,
+            has_box=ho.has_box,
+            tiredness=tiredness,
+            time_since_rest=since,
+        ),
+        robot=RobotState(pos=ro.pos, has_box=ro.has_box),
+        packed=state.packed + int(ho.delivered) + int(ro.delivered),
+        missed=state.missed + lost,
+        time_step=state.time_step + 1,
+    )
+
+
+def step_distribution(
+    config: ConveyorConfig,
+    state: ConveyorState,
+    robot_action: int,
+    human_action: int,
+    arrival: int | None = None,
+) -> dict[ConveyorState, Fraction]:
+    """{next state: exact probability}, equal states merged, zero-probability ones left out."""
+    dist: dict[ConveyorState, Fraction] = {}
+    for ph, ho in human_outcomes(config, state, human_action):
+        for pr, ro in robot_outcomes(config, state, robot_action):
+            for pa, a in arrival_outcomes(config, arrival):
+                nxt = combine(config, state, ho, ro, a)
+                dist[nxt] = dist.get(nxt, Fraction(0)) + ph * pr * pa
+    return {s: p for s, p in dist.items() if p != 0}
+
+
+def step_events(config, state, robot_action, human_action, arrival=None):
+    """[(probability, next_state, collision, human_failed)] before merging, for event checks."""
+    rows = []
+    for ph, ho in human_outcomes(config, state, human_action):
+        for pr, ro in robot_outcomes(config, state, robot_action):
+            for pa, a in arrival_outcomes(config, arrival):
+                nxt = combine(config, state, ho, ro, a)
+                rows.append((ph * pr * pa, nxt, ro.pos == ho.pos, ho.failed))
+    return rows
+
+
+def reward(config: ConveyorConfig, next_state: ConveyorState) -> float:
+    """r_t = -step_cost + delivery_reward * packed_t / t, t = next_state.time_step."""
+    return -config.step_cost + config.delivery_reward * next_state.packed / next_state.time_step
+
+
+def episode_score(deliveries, horizon: int, step_cost=1.0, delivery_reward=10.0) -> float:
+    """SPEC.md's check: -H * step_cost + delivery_reward * sum_k d_k (1/k + ... + 1/H)."""
+    tail = [sum(1.0 / j for j in range(k, horizon + 1)) for k in range(1, horizon + 1)]
+    return -horizon * step_cost + delivery_reward * sum(
+        d * w for d, w in zip(deliveries, tail, strict=True)
+    )
+
+
+# --- the paper's rule allocators (SPEC.md, "Allocators of the paper") -----------------------
+
+
+def _chore(pos, has_box, belt, n) -> int | None:
+    """pickup, putdown or goto_drop when one applies, in that order; else None."""
+    if can_pickup(pos, has_box, belt):
+        return n
+    if can_putdown(pos, has_box):
+        return n + 2
+    if has_box:
+        return n + 1
+    return None
+
+
+def heuristic_reference(
+    config: ConveyorConfig, state: ConveyorState, rest_threshold: float = 3.0
+) -> tuple[int, int]:
+    """(robot, human) of Algorithm 1; the robot's RANDOM_CELL means a uniform belt cell."""
+    n, h, r, belt = config.n, state.human, state.robot, state.belt
+    next_cells = [j - 1 for j in range(1, n) if belt[j]]
+    if h.tiredness >= rest_threshold:
+        human = n + 3
+    else:
+        human = _chore(h.pos, h.has_box, belt, n)
+        if human is None:
+            b = config.lr_bias
+            human = min(next_cells, key=lambda c: (abs(c - b), c)) if next_cells else n - 1
+    human_target = human if human < n else None
+    robot = _chore(r.pos, r.has_box, belt, n)
+    if robot is None:
+        free = [c for c in next_cells if c != human_target]
+        robot = min(free) if free else RANDOM_CELL
+    return robot, human
+
+
+def greedy_reference(config: ConveyorConfig, state: ConveyorState) -> tuple[int, int]:
+    """(robot, human) of the greedy policy: the current cell of the box that leaves soonest."""
+    n, h, r, belt = config.n, state.human, state.robot, state.belt
+    occupied = [j for j in range(n) if belt[j]]
+    human = _chore(h.pos, h.has_box, belt, n)
+    if human is None:
+        human = occupied[0] if occupied else n - 1
+    human_target = human if human < n else None
+    robot = _chore(r.pos, r.has_box, belt, n)
+    if robot is None:
+        free = [c for c in occupied if c != human_target]
+        robot = free[0] if free else RANDOM_CELL
+    return robot, human
