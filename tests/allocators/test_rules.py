@@ -1,0 +1,220 @@
+"""The paper's rule allocators (SPEC.md, "Allocators of the paper"): each branch of
+Algorithm 1 and of greedy by hand, then agreement with tests/reference.py on many states."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.stats import chisquare
+
+from taskstream import make_allocator
+from taskstream.allocators import GreedyAllocator, HeuristicAllocator
+from taskstream.allocators.rules import RANDOM_CELL, greedy_choice, heuristic_choice
+from taskstream.conveyor import ConveyorConfig, ConveyorModel, ConveyorState, HumanState, RobotState
+from tests import reference
+from tests.strategies import SIZES, configs, random_play, states
+
+N = 5
+PICKUP, GOTO_DROP, PUTDOWN, REST = N, N + 1, N + 2, N + 3
+
+
+def state(belt=(0,) * N, hpos="human_home", hbox=False, tired=0.0, rpos="robot_home", rbox=False):
+    return ConveyorState(
+        belt=tuple(belt),
+        human=HumanState(pos=hpos, has_box=hbox, tiredness=tired, time_since_rest=3),
+        robot=RobotState(pos=rpos, has_box=rbox),
+    )
+
+
+def heuristic(s, lr_bias=0, rest_threshold=3.0, n=N):
+    model = ConveyorModel(ConveyorConfig(n=n, lr_bias=lr_bias))
+    robot, human = heuristic_choice(model.encode(s), model.params, rest_threshold)
+    return int(robot), int(human)
+
+
+def greedy(s, lr_bias=0, n=N):
+    model = ConveyorModel(ConveyorConfig(n=n, lr_bias=lr_bias))
+    robot, human = greedy_choice(model.encode(s), model.params)
+    return int(robot), int(human)
+
+
+# --- heuristic: the human -----------------------------------------------------------------
+
+
+def test_heuristic_human_rests_when_tired_even_with_a_chore():
+    s = state(belt=(0, 0, 1, 0, 0), hpos=2, tired=3.0)
+    assert heuristic(s)[1] == REST
+    assert heuristic(state(hpos="drop", hbox=True, tired=3.7))[1] == REST
+    assert heuristic(state(belt=(0, 0, 1, 0, 0), hpos=2, tired=2.99))[1] == PICKUP
+
+
+def test_heuristic_rest_threshold_is_an_option():
+    s = state(belt=(0, 0, 1, 0, 0), hpos=2, tired=2.5)
+    assert heuristic(s, rest_threshold=2.0)[1] == REST
+    assert heuristic(s, rest_threshold=3.0)[1] == PICKUP
+    model = ConveyorModel(ConveyorConfig(n=N))
+    assert make_allocator("heuristic", model, rest_threshold=2.0).act(s)[1] == REST
+    with pytest.raises(ValueError, match="rest_threshold"):
+        HeuristicAllocator(model, rest_threshold="high")
+
+
+def test_heuristic_human_chores_in_order():
+    assert heuristic(state(belt=(0, 0, 1, 0, 0), hpos=2))[1] == PICKUP
+    assert heuristic(state(hpos="drop", hbox=True))[1] == PUTDOWN
+    assert heuristic(state(belt=(0, 0, 1, 0, 0), hpos=2, hbox=True))[1] == GOTO_DROP
+    assert heuristic(state(hpos="human_home", hbox=True))[1] == GOTO_DROP
+
+
+def test_heuristic_human_goes_to_the_next_step_cell_nearest_lr_bias():
+    belt = (0, 0, 1, 0, 1)  # next-step cells 1 and 3
+    assert heuristic(state(belt=belt), lr_bias=0)[1] == 1
+    assert heuristic(state(belt=belt), lr_bias=4)[1] == 3
+    assert heuristic(state(belt=belt), lr_bias=3)[1] == 3
+    assert heuristic(state(belt=(0, 0, 0, 0, 1)), lr_bias=0)[1] == 3  # the only one
+
+
+def test_heuristic_human_ties_go_to_the_lower_cell():
+    belt = (0, 0, 1, 0, 1)  # next-step cells 1 and 3, both at distance 1 from 2
+    assert heuristic(state(belt=belt), lr_bias=2)[1] == 1
+
+
+def test_heuristic_ignores_a_box_at_cell_0_and_falls_back_to_the_last_cell():
+    assert heuristic(state(belt=(1, 0, 0, 0, 0)))[1] == N - 1
+    assert heuristic(state())[1] == N - 1
+    assert heuristic(state(belt=(1, 0, 0, 0, 0), hpos=1))[1] == N - 1  # not at cell 0
+
+
+# --- heuristic: the robot -----------------------------------------------------------------
+
+
+def test_heuristic_robot_chores():
+    assert heuristic(state(belt=(0, 1, 0, 0, 0), rpos=1))[0] == PICKUP
+    assert heuristic(state(rpos="drop", rbox=True, hpos=0))[0] == PUTDOWN
+    assert heuristic(state(rpos=3, rbox=True))[0] == GOTO_DROP
+
+
+def test_heuristic_robot_takes_the_lowest_next_step_cell_not_the_humans():
+    belt = (0, 0, 1, 0, 1)
+    assert heuristic(state(belt=belt), lr_bias=0) == (3, 1)
+    assert heuristic(state(belt=belt), lr_bias=4) == (1, 3)
+    assert heuristic(state(belt=(0, 1, 1, 1, 1)), lr_bias=2) == (0, 2)
+
+
+def test_heuristic_robot_takes_the_lowest_cell_when_the_human_has_no_target():
+    belt = (0, 0, 1, 0, 1)
+    assert heuristic(state(belt=belt, tired=3.5)) == (1, REST)
+    assert heuristic(state(belt=belt, hpos=2)) == (1, PICKUP)  # human picks the box at 2
+    assert heuristic(state(belt=belt, hpos="drop", hbox=True)) == (1, PUTDOWN)
+
+
+def test_heuristic_robot_random_cell_when_nothing_is_left():
+    assert heuristic(state(belt=(0, 0, 1, 0, 0))) == (RANDOM_CELL, 1)
+    assert heuristic(state(belt=(1, 0, 0, 0, 0))) == (RANDOM_CELL, N - 1)
+    assert heuristic(state()) == (RANDOM_CELL, N - 1)
+
+
+def test_heuristic_one_cell_belt():
+    s = ConveyorState(belt=(1,))
+    assert heuristic(s, n=1) == (RANDOM_CELL, 0)
+
+
+# --- greedy --------------------------------------------------------------------------------
+
+
+def test_greedy_goes_to_current_cells_lowest_first():
+    assert greedy(state(belt=(1, 0, 0, 1, 1))) == (3, 0)
+    assert greedy(state(belt=(0, 0, 1, 0, 1)), lr_bias=4) == (4, 2)  # blind to lr_bias
+
+
+def test_greedy_never_rests():
+    assert greedy(state(belt=(0, 1, 0, 0, 0), tired=4.0)) == (RANDOM_CELL, 1)
+    assert greedy(state(belt=(0, 1, 0, 0, 0), hpos=1, tired=4.0))[1] == PICKUP
+
+
+def test_greedy_chores_as_the_heuristic():
+    s = state(belt=(0, 1, 0, 0, 1), hpos="drop", hbox=True, rpos=4)
+    assert greedy(s) == (PICKUP, PUTDOWN)
+    s = state(belt=(0, 1, 0, 0, 1), hpos=3, hbox=True, rpos="drop", rbox=True)
+    assert greedy(s) == (PUTDOWN, GOTO_DROP)
+    s = state(belt=(0, 1, 0, 0, 1), hpos=4, rpos=2, rbox=True)
+    assert greedy(s) == (GOTO_DROP, PICKUP)
+
+
+def test_greedy_robot_avoids_the_humans_target_only():
+    assert greedy(state(belt=(0, 1, 0, 1, 0))) == (3, 1)
+    assert greedy(state(belt=(0, 1, 0, 1, 0), hpos=3)) == (1, PICKUP)  # human has no target
+
+
+def test_greedy_with_no_box_or_one():
+    assert greedy(state()) == (RANDOM_CELL, N - 1)
+    assert greedy(state(belt=(0, 0, 1, 0, 0))) == (RANDOM_CELL, 2)
+
+
+# --- against the reference -------------------------------------------------------------------
+
+
+@settings(max_examples=400, deadline=None)
+@given(data=st.data())
+def test_rules_equal_the_reference(data):
+    config = data.draw(configs(default_rates=True))
+    s = data.draw(states(config))
+    threshold = data.draw(st.sampled_from([3.0, 0.0, 1.5, 4.0, 5.0]))
+    model = ConveyorModel(config)
+    row = model.encode(s)
+    got = tuple(int(a) for a in heuristic_choice(row, model.params, threshold))
+    assert got == reference.heuristic_reference(config, s, threshold)
+    got = tuple(int(a) for a in greedy_choice(row, model.params))
+    assert got == reference.greedy_reference(config, s)
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.sampled_from(SIZES), seed=st.integers(0, 2**32 - 1), steps=st.integers(0, 40))
+def test_rules_equal_the_reference_on_reachable_states(n, seed, steps):
+    config = ConveyorConfig(n=n, lr_bias=seed % n)
+    model = ConveyorModel(config)
+    s = random_play(model, np.random.default_rng(seed), steps)
+    row = model.encode(s)
+    assert tuple(int(a) for a in heuristic_choice(row, model.params, 3.0)) == (
+        reference.heuristic_reference(config, s)
+    )
+    assert tuple(int(a) for a in greedy_choice(row, model.params)) == (
+        reference.greedy_reference(config, s)
+    )
+
+
+# --- the allocators draw RANDOM_CELL uniformly ------------------------------------------------
+
+
+@pytest.mark.parametrize("cls", [HeuristicAllocator, GreedyAllocator])
+def test_random_cell_is_uniform_over_the_belt(cls):
+    model = ConveyorModel(ConveyorConfig(n=N))
+    allocator = cls(model, seed=3)
+    draws = 5000
+    counts = np.zeros(N)
+    for _ in range(draws):
+        robot, human = allocator.act(model.initial_state())
+        assert human == N - 1
+        counts[robot] += 1
+    # fixed seed: deterministic; a correct uniform draw fails this with probability 1e-4
+    assert chisquare(counts, [draws / N] * N).pvalue > 1e-4
+
+
+def test_allocator_returns_the_rule_when_it_is_not_random():
+    model = ConveyorModel(ConveyorConfig(n=N))
+    s = state(belt=(0, 0, 1, 0, 1))
+    assert make_allocator("heuristic", model, seed=0).act(s) == (3, 1)
+    assert make_allocator("greedy", model, seed=0).act(s) == (4, 2)
+
+
+def test_allocator_seed_makes_random_cells_reproducible():
+    model = ConveyorModel(ConveyorConfig(n=9))
+    s = model.initial_state()
+    a = make_allocator("heuristic", model, seed=4)
+    b = make_allocator("heuristic", model, seed=4)
+    assert [a.act(s) for _ in range(20)] == [b.act(s) for _ in range(20)]
+    a.reset(4)
+    first = [a.act(s) for _ in range(20)]
+    a.reset(4)
+    assert [a.act(s) for _ in range(20)] == first
