@@ -11,7 +11,12 @@ from scipy.stats import chisquare
 
 from taskstream import make_allocator
 from taskstream.allocators import GreedyAllocator, HeuristicAllocator
-from taskstream.allocators.rules import RANDOM_CELL, greedy_choice, heuristic_choice
+from taskstream.allocators.rules import (
+    RANDOM_CELL,
+    greedy_choice,
+    heuristic_choice,
+    resolve_random_cell,
+)
 from taskstream.conveyor import ConveyorConfig, ConveyorModel, ConveyorState, HumanState, RobotState
 from tests import reference
 from tests.strategies import SIZES, configs, random_play, states
@@ -218,3 +223,11 @@ def test_allocator_seed_makes_random_cells_reproducible():
     first = [a.act(s) for _ in range(20)]
     a.reset(4)
     assert [a.act(s) for _ in range(20)] == first
+
+
+def test_resolve_random_cell_draws_a_belt_cell_and_keeps_real_actions():
+    rng = np.random.default_rng(0)
+    drawn = {int(resolve_random_cell(RANDOM_CELL, 4, rng)) for _ in range(200)}
+    assert drawn == {0, 1, 2, 3}
+    assert resolve_random_cell(6, 4, rng) == 6
+    assert resolve_random_cell(0, 4, rng) == 0
