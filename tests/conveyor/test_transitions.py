@@ -12,6 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from taskstream.conveyor import ConveyorConfig, ConveyorModel, ConveyorState, HumanState, RobotState
+from taskstream.conveyor.config import MAX_BELT_LENGTH
 from tests import reference
 from tests.strategies import SIZES, assert_same_distribution, configs, random_play, states
 
@@ -393,3 +394,23 @@ def test_transitions_equal_the_reference_on_reachable_states(n, seed, steps):
     s = random_play(model, rng, steps)
     pairs = [tuple(int(a) for a in rng.integers(model.n_actions, size=2)) for _ in range(20)]
     check_all_joint_actions(model, s, actions=pairs)
+
+
+@pytest.mark.parametrize("n", [13, MAX_BELT_LENGTH])
+def test_transitions_equal_the_reference_on_long_belts(n):
+    """The belt's bit mask at its longest: a sample of joint actions, with every goto to
+    the ends and every chore."""
+
+    @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(data=st.data())
+    def run(data):
+        config = data.draw(configs(n=n))
+        s = data.draw(states(config))
+        special = [0, 1, n - 2, n - 1, n, n + 1, n + 2, n + 3]
+        pairs = [(ra, ha) for ra in special for ha in special]
+        pairs += [tuple(data.draw(st.integers(0, n + 3)) for _ in range(2)) for _ in range(20)]
+        check_all_joint_actions(
+            ConveyorModel(config), s, data.draw(st.sampled_from([None, 1])), pairs
+        )
+
+    run()
