@@ -80,16 +80,21 @@ def test_both_agents_pick_up_when_both_can(model):
 
 
 def test_exhausted_human_is_sent_to_rest(model):
+    """Boxes everywhere and a human failing 40% of its actions: resting now pays off over
+    the whole lookahead, provided the rollouts do not rest on their own (threshold 10)."""
     state = ConveyorState(
-        belt=(0, 0, 0, 0, 0),
+        belt=(0, 1, 0, 1, 1),
         human=HumanState(pos=2, tiredness=3.99, time_since_rest=40),
         robot=RobotState(pos=4),
         time_step=10,
         packed=3,
     )
-    allocator = ts.make_allocator("mcts", model, seed=0, rollout="random", iterations=20000)
-    _, human = allocator.act(state)
-    assert human == model.action_index("rest")
+    for seed in range(2):
+        allocator = ts.make_allocator(
+            "mcts", model, seed=seed, rollout="heuristic", iterations=20000, rest_threshold=10.0
+        )
+        _, human = allocator.act(state)
+        assert human == model.action_index("rest")
 
 
 @pytest.mark.parametrize(
