@@ -112,6 +112,7 @@ def test_bad_flags_end_in_one_line_naming_the_flag(argv, flag, capsys):
     code, out, err = run_main(argv, capsys)
     assert code == 2
     assert "Traceback" not in err
+    assert err.count("\n") == 1, err  # one line, no usage block
     last = err.strip().splitlines()[-1]
     assert re.match(r"^taskstream( \w+)?: error: ", last), err
     assert flag in last

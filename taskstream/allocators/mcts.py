@@ -45,6 +45,7 @@ class MctsConfig:
     rollout_depth: int = 20
     rest_threshold: float = 3.0
     expand_first: str = "rollout"
+    widening: float = 0.0
 
     def __post_init__(self) -> None:
         if self.rollout not in ROLLOUTS:
@@ -73,6 +74,10 @@ class MctsConfig:
             raise ValueError(
                 f"expand_first: got {self.expand_first!r}; allowed: "
                 f"{', '.join(repr(e) for e in EXPANSIONS)}"
+            )
+        if not (_is_real(self.widening) and 0 <= self.widening <= 1):
+            raise ValueError(
+                f"widening: got {self.widening!r}; allowed: a number from 0 (plain UCB1) to 1"
             )
         if not _is_real(self.rest_threshold):
             raise ValueError(f"rest_threshold: got {self.rest_threshold!r}; allowed: a number")
@@ -116,6 +121,7 @@ class MctsAllocator(Allocator):
         rollout_depth: int = 20,
         rest_threshold: float = 3.0,
         expand_first: str = "rollout",
+        widening: float = 0.0,
     ) -> None:
         if iterations is None and time_limit is None:
             iterations = 1000
@@ -129,6 +135,7 @@ class MctsAllocator(Allocator):
             rollout_depth=rollout_depth,
             rest_threshold=rest_threshold,
             expand_first=expand_first,
+            widening=widening,
         )
         self.tree = SearchTree(iterations + 1 if iterations else 4096)
         self.last: RootStats | None = None
@@ -180,7 +187,8 @@ class MctsAllocator(Allocator):
             tree.nodes, tree.states, tree.edges, tree.edge_value, tree.counts, order,
             self.model.params, iterations, float(s.exploration), int(s.max_depth),
             float(s.discount), ROLLOUTS[s.rollout], int(s.rollout_depth),
-            float(s.rest_threshold), s.expand_first == "rollout", self.rng,
+            float(s.rest_threshold), s.expand_first == "rollout",
+            float(s.widening), self.rng,
         )  # fmt: skip
 
     def _stats(self, iterations: int, seconds: float, top: int = 5) -> RootStats:

@@ -116,6 +116,15 @@ def _next_untried(
 
 
 @njit(cache=True, inline="always")
+def _arms_allowed(visits, n_joint, widening):
+    """How many joint actions a node visited `visits` times may have: all of them for plain
+    UCB1 (widening 0), else ceil((visits + 1) ** widening) (progressive widening)."""
+    if widening <= 0.0:
+        return n_joint
+    return min(n_joint, np.int64(math.ceil((visits + 1) ** widening)))
+
+
+@njit(cache=True, inline="always")
 def _ucb_edge(nodes, edges, edge_value, node, exploration):
     """The edge maximising mean + c * sqrt(ln N(node) / N(edge)); ties: the first found."""
     log_n = math.log(nodes[node, N_VISITS])
@@ -172,14 +181,16 @@ def run_iterations(
     rollout_depth,
     rest_threshold,
     rollout_first,
+    widening,
     rng,
 ):
     """Run `iterations` MCTS iterations on the tree rooted at node ROOT.
 
     `order` [A] is a permutation of the joint actions; a node tries its untried
     actions in that order, starting at its own random offset (after the rollout
-    policy's action, with `rollout_first`). The tree must have room for
-    `iterations` more nodes and edges.
+    policy's action, with `rollout_first`). With `widening` > 0 a node visited
+    N times considers only its first ceil((N + 1) ** widening) actions in that
+    order. The tree must have room for `iterations` more nodes and edges.
     """
     n_actions = np.int64(p[P_N]) + 4
     n_joint = n_actions * n_actions
@@ -200,7 +211,7 @@ def run_iterations(
                 )
                 break
             tried = nodes[node, N_TRIED]
-            expanding = tried < n_joint
+            expanding = tried < _arms_allowed(nodes[node, N_VISITS], n_joint, widening)
             if expanding:
                 action = _next_untried(
                     nodes,

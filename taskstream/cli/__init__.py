@@ -14,8 +14,15 @@ from .common import CliError
 COMMANDS = (episode,)
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a mistake is one line (what is wrong, and where help is), exit 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser(argv: list[str]) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="taskstream",
         description="Task allocation for human-robot collaboration on a conveyor belt whose "
         "boxes appear and fall off while the team works (SPEC.md's scenario).",
