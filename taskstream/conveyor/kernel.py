@@ -284,6 +284,76 @@ def max_outcomes(n: int) -> int:
 
 
 @njit(cache=True)
+def human_outcomes(s, human_action, p, out_failed, out_dest, out_probs):
+    """The human's outcomes of `human_action` in `s`, each with its probability.
+
+    Writes rows (failed 0/1, landing cell, probability) into the three arrays, each of
+    length at least n + 1, and returns the count. `out_dest` matters only for a goto
+    that did not fail. The failure comes first, then the landing cells in order;
+    zero-probability outcomes are left out. The human's, the robot's and the arrival's
+    outcomes are independent, so a step's probability is the product of the three.
+    """
+    n = belt_length(p)
+    p_fail = human_fail_prob(s, p)
+    count = 0
+    if p_fail > 0.0:
+        out_failed[0] = 1
+        out_dest[0] = 0
+        out_probs[0] = p_fail
+        count = 1
+    if human_action < n:
+        for cell in range(n):
+            prob = (1.0 - p_fail) * human_dest_prob(human_action, cell, p)
+            if prob > 0.0:
+                out_failed[count] = 0
+                out_dest[count] = cell
+                out_probs[count] = prob
+                count += 1
+    elif p_fail < 1.0:
+        out_failed[count] = 0
+        out_dest[count] = 0
+        out_probs[count] = 1.0 - p_fail
+        count += 1
+    return count
+
+
+@njit(cache=True)
+def robot_outcomes(robot_action, p, out_dest, out_probs):
+    """The robot's tentative outcomes of `robot_action`: (cell, probability) rows in cell
+    order, zero-probability ones left out; arrays of length at least n; returns the count.
+    `out_dest` matters only for a goto; every other action has one outcome."""
+    n = belt_length(p)
+    if robot_action >= n:
+        out_dest[0] = 0
+        out_probs[0] = 1.0
+        return 1
+    count = 0
+    for cell in range(n):
+        prob = robot_dest_prob(robot_action, cell, p)
+        if prob > 0.0:
+            out_dest[count] = cell
+            out_probs[count] = prob
+            count += 1
+    return count
+
+
+@njit(cache=True)
+def arrival_prob(arrived, arrival, p):
+    """P(a box arrives (1) or not (0)) under the `arrival` argument: ARRIVAL_RANDOM or 0/1."""
+    if arrival == ARRIVAL_RANDOM:
+        return p[P_ARRIVAL] if arrived == 1 else 1.0 - p[P_ARRIVAL]
+    return 1.0 if arrived == arrival else 0.0
+
+
+@njit(cache=True, inline="always")
+def _row_equal(table, k, row):
+    for i in range(row.shape[0]):  # noqa: SIM110 (numba compiles the loop, not all())
+        if table[k, i] != row[i]:
+            return False
+    return True
+
+
+@njit(cache=True)
 def enumerate_transitions(
     s, robot_action, human_action, p, arrival, out_states, out_probs, out_events
 ):
@@ -294,47 +364,36 @@ def enumerate_transitions(
     M must be at least `max_outcomes(n)`. Zero-probability outcomes are left out.
     """
     n = belt_length(p)
-    p_fail = human_fail_prob(s, p)
+    h_failed = np.empty(n + 1, dtype=np.int64)
+    h_dest = np.empty(n + 1, dtype=np.int64)
+    h_prob = np.empty(n + 1, dtype=np.float64)
+    r_dest = np.empty(n, dtype=np.int64)
+    r_prob = np.empty(n, dtype=np.float64)
+    n_human = human_outcomes(s, human_action, p, h_failed, h_dest, h_prob)
+    n_robot = robot_outcomes(robot_action, p, r_dest, r_prob)
     count = 0
     scratch = np.empty(STATE_SIZE, dtype=np.int64)
-    for human_case in range(n + 1):  # 0: failed; 1 + c: landed at cell c (or acted)
-        failed = human_case == 0
-        if failed:
-            p_h = p_fail
-            h_dest = 0
-        elif human_action < n:
-            h_dest = human_case - 1
-            p_h = (1.0 - p_fail) * human_dest_prob(human_action, h_dest, p)
-        else:
-            if human_case > 1:
-                break
-            h_dest = 0
-            p_h = 1.0 - p_fail
-        if p_h <= 0.0:
-            continue
-        for robot_case in range(n if robot_action < n else 1):
-            if robot_action < n:
-                r_dest = robot_case
-                p_r = robot_dest_prob(robot_action, r_dest, p)
-            else:
-                r_dest = 0
-                p_r = 1.0
-            if p_r <= 0.0:
-                continue
+    for i in range(n_human):
+        for j in range(n_robot):
             for arrived in range(2):
-                if arrival == ARRIVAL_RANDOM:
-                    p_a = p[P_ARRIVAL] if arrived == 1 else 1.0 - p[P_ARRIVAL]
-                else:
-                    p_a = 1.0 if arrived == arrival else 0.0
+                p_a = arrival_prob(arrived, arrival, p)
                 if p_a <= 0.0:
                     continue
-                prob = p_h * p_r * p_a
+                prob = h_prob[i] * r_prob[j] * p_a
                 ev = apply_outcome(
-                    s, scratch, robot_action, human_action, failed, h_dest, r_dest, arrived, p
+                    s,
+                    scratch,
+                    robot_action,
+                    human_action,
+                    h_failed[i] == 1,
+                    h_dest[i],
+                    r_dest[j],
+                    arrived,
+                    p,
                 )
                 slot = count
                 for k in range(count):
-                    if np.all(out_states[k] == scratch):
+                    if _row_equal(out_states, k, scratch):
                         slot = k
                         break
                 if slot == count:
