@@ -1,0 +1,268 @@
+"""Exact answers for one configuration: the optimum, the clairvoyant bound, and the exact
+values of the paper's allocators, without sampling noise.
+
+`solve(config, sequence)` runs the forward pass (the states reachable at each stage
+under any joint action and either arrival) and one backward pass that computes all
+values at once. The score is SPEC.md's undiscounted total over the horizon, rewritten
+per delivery: a box delivered at step k earns delivery_reward * (1/k + ... + 1/H), and
+-step_cost * H is added once. The rewrite is exact for that total only (not for a
+discounted sum, nor for a horizon other than the configuration's).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from ..conveyor import ConveyorConfig, ConveyorState, make_arrivals
+from ..conveyor.arrivals import PAPER_SEQUENCE, FixedArrivals
+from ..conveyor.state import encode
+from . import _dp
+from .space import StateSpace, build_space, state_index, table_size
+
+#: The paper's allocators whose exact values the backward pass computes.
+ALLOCATORS = ("random", "greedy", "heuristic")
+
+#: Largest value table (states of one stage, reachable or not) `solve` accepts by default:
+#: n = 5 at horizon 30 needs 387072 (minutes); n = 6, 1032192 (tens of minutes).
+MAX_TABLE_STATES = 1_100_000
+
+_COLUMNS = {
+    "bernoulli": {
+        "optimal": _dp.B_OPTIMAL,
+        "random": _dp.B_RANDOM,
+        "greedy": _dp.B_GREEDY,
+        "heuristic": _dp.B_HEURISTIC,
+    },
+    "fixed": {
+        "clairvoyant": _dp.F_CLAIRVOYANT,
+        "optimal": _dp.F_BERNOULLI_OPTIMAL,
+        "random": _dp.F_RANDOM,
+        "greedy": _dp.F_GREEDY,
+        "heuristic": _dp.F_HEURISTIC,
+    },
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """Everything `solve` found for one configuration (and fixed sequence, if any).
+
+    `values[arrivals][policy]` is (expected total reward, expected packed) of a trial
+    from the initial state: arrivals "bernoulli" (policies optimal, random, greedy,
+    heuristic) and, with a sequence, "fixed" (clairvoyant, optimal = the
+    Bernoulli-optimal policy played on the sequence, random, greedy, heuristic).
+    """
+
+    config: ConveyorConfig
+    sequence: tuple[int, ...] | None
+    space: StateSpace
+    stages: tuple[np.ndarray, ...] = field(repr=False)
+    """[horizon + 1] sorted index arrays: the reachable states of each stage."""
+    policy: tuple[np.ndarray, ...] = field(repr=False)
+    """[horizon] int16 arrays beside stages[t]: the Bernoulli-optimal joint action."""
+    clairvoyant_policy: tuple[np.ndarray, ...] | None = field(repr=False)
+    """Like `policy`, the clairvoyant optimum's for the sequence (None without one)."""
+    values: dict
+    rest_threshold: float
+    seconds: float
+
+    @property
+    def reachable_states(self) -> int:
+        """Reachable (state, stage) pairs, stages 0 .. horizon."""
+        return sum(len(block) for block in self.stages)
+
+    def joint_action(self, state: ConveyorState, *, clairvoyant: bool = False) -> tuple[int, int]:
+        """The optimal (robot, human) action indices in `state` at its time step."""
+        table = self.clairvoyant_policy if clairvoyant else self.policy
+        if table is None:
+            raise ValueError("clairvoyant: this solution was computed without a fixed sequence")
+        t = state.time_step
+        horizon = self.config.horizon
+        if not 0 <= t < horizon:
+            raise ValueError(
+                f"state.time_step: got {t}; allowed: 0 .. {horizon - 1} (the policy covers "
+                f"the configuration's horizon of {horizon} steps)"
+            )
+        idx = self.space.index(state)
+        block = self.stages[t]
+        pos = int(np.searchsorted(block, idx))
+        if idx < 0 or pos >= len(block) or block[pos] != idx:
+            raise ValueError(
+                "state: not reachable from the initial state at its time step; the optimal "
+                "policy is tabled for reachable states only"
+            )
+        joint = int(table[t][pos])
+        width = self.config.n + 4
+        return joint // width, joint % width
+
+
+def estimated_table_states(config: ConveyorConfig) -> int:
+    """The value table's length for `config`, the figure MAX_TABLE_STATES bounds."""
+    return table_size(config.n, build_space(config).n_codes)
+
+
+def check_size(config: ConveyorConfig, max_table_states: int = MAX_TABLE_STATES) -> None:
+    size = estimated_table_states(config)
+    if size > max_table_states:
+        raise ValueError(
+            f"n: got {config.n} (horizon {config.horizon}), a value table of {size} states; "
+            f"allowed: at most {max_table_states} (n <= 6 at horizon 30); pass "
+            "max_table_states to go further"
+        )
+
+
+def _reward_weights(config: ConveyorConfig) -> np.ndarray:
+    """[horizon] reward of one delivery at step t + 1: delivery_reward * sum_{j>t} 1/j."""
+    horizon = config.horizon
+    tail = np.cumsum(1.0 / np.arange(horizon, 0, -1))[::-1]
+    return config.delivery_reward * tail
+
+
+def solve(
+    config: ConveyorConfig,
+    sequence=None,
+    *,
+    rest_threshold: float = 3.0,
+    max_table_states: int = MAX_TABLE_STATES,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> Solution:
+    """Dynamic programming over the reachable states of `config`'s horizon.
+
+    `sequence`: a fixed arrival sequence (0/1 bits, step 1 first, at least horizon long)
+    for the clairvoyant bound and the fixed-sequence values, or None. `rest_threshold`
+    is the heuristic's. `progress(phase, done, total)` is called after every stage.
+    """
+    check_size(config, max_table_states)
+    bits = None
+    if sequence is not None:
+        bits = make_arrivals(list(sequence) if not isinstance(sequence, str) else sequence)
+        if not isinstance(bits, FixedArrivals):
+            raise ValueError(f"sequence: got {sequence!r}; allowed: a 0/1 sequence or None")
+        bits = tuple(int(b) for b in bits.draw(config.horizon))
+    tic = time.perf_counter()
+    space = build_space(config)
+    p = config.params()
+    horizon = config.horizon
+    s0 = encode(ConveyorState.initial(config.n), config.n)
+    idx0 = state_index(s0, config.n, space.code_start, space.code_bits)
+    tables = (space.code_start, space.code_tsr, space.code_bits)
+
+    stamp = np.full(space.size, -1, dtype=np.int32)
+    buffer = np.empty(space.size, dtype=np.int64)
+    stages = [np.array([idx0], dtype=np.int64)]
+    for t in range(horizon):
+        stages.append(_dp.forward_stage(stages[t], t, p, *tables, stamp, buffer))
+        if progress is not None:
+            progress("forward", t + 1, horizon)
+    del stamp, buffer
+
+    weights = _reward_weights(config)
+    v_next = np.zeros((space.size, _dp.N_COLUMNS), dtype=np.float64)
+    v_cur = np.zeros_like(v_next)
+    policy = [None] * horizon
+    clairvoyant = [None] * horizon
+    for done, t in enumerate(reversed(range(horizon)), start=1):
+        block = stages[t]
+        policy[t] = np.empty(len(block), dtype=np.int16)
+        clairvoyant[t] = np.empty(len(block), dtype=np.int16)
+        bit = -1 if bits is None else bits[t]
+        _dp.backward_stage(
+            block, t, p, *tables, weights[t], bit, float(rest_threshold),
+            v_next, v_cur, policy[t], clairvoyant[t],
+        )  # fmt: skip
+        v_next, v_cur = v_cur, v_next
+        if progress is not None:
+            progress("backward", done, horizon)
+    row = v_next[idx0]
+    base = -config.step_cost * horizon
+    modes = ("bernoulli",) if bits is None else ("bernoulli", "fixed")
+    values = {
+        mode: {
+            name: (base + float(row[col]), float(row[col + 1]))
+            for name, col in _COLUMNS[mode].items()
+        }
+        for mode in modes
+    }
+    return Solution(
+        config=config,
+        sequence=bits,
+        space=space,
+        stages=tuple(stages),
+        policy=tuple(policy),
+        clairvoyant_policy=None if bits is None else tuple(clairvoyant),
+        values=values,
+        rest_threshold=float(rest_threshold),
+        seconds=time.perf_counter() - tic,
+    )
+
+
+@lru_cache(maxsize=2)
+def cached_solve(config: ConveyorConfig, sequence: tuple[int, ...] | None) -> Solution:
+    """`solve` with the heuristic's default threshold, kept for the last two questions
+    asked in this process (a solution of n = 5 holds about 50 MB)."""
+    return solve(config, sequence)
+
+
+def exact_values(
+    config: ConveyorConfig,
+    arrivals="paper",
+    *,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> dict:
+    """The exact figures for `config` under `arrivals`, as one JSON-ready dict.
+
+    `arrivals`: "paper", "bernoulli", a 0/1 sequence, or an arrival source. Keys:
+    v_star (the Bernoulli-optimal policy under Bernoulli arrivals), clairvoyant (the
+    optimum knowing the fixed sequence in advance: the paper's when arrivals are
+    Bernoulli; None if the horizon is longer), allocators (name -> total_reward and
+    packed under `arrivals`, "optimal" being the Bernoulli-optimal policy), and
+    optimum: the figure an allocator's optimality gap is measured from under
+    `arrivals` (v_star for Bernoulli arrivals, the clairvoyant bound for a fixed
+    sequence; `optimality_gap` subtracts).
+    """
+    source = make_arrivals(arrivals, config.p_arrival)
+    fixed = isinstance(source, FixedArrivals)
+    if fixed:
+        sequence = tuple(int(b) for b in source.draw(config.horizon))
+    elif config.horizon <= len(PAPER_SEQUENCE):
+        sequence = tuple(int(c) for c in PAPER_SEQUENCE[: config.horizon])
+    else:
+        sequence = None
+    if progress is None:
+        solution = cached_solve(config, sequence)
+    else:
+        solution = solve(config, sequence, progress=progress)
+    values = solution.values
+    mode = "fixed" if fixed else "bernoulli"
+
+    def pair(v):
+        return {"total_reward": v[0], "packed": v[1]}
+
+    clair = values["fixed"]["clairvoyant"] if sequence is not None else None
+    allocators = {
+        name: pair(values[mode][name]) for name in ("optimal", "random", "greedy", "heuristic")
+    }
+    optimum = pair(clair) if fixed else pair(values["bernoulli"]["optimal"])
+    return {
+        "config": config.to_dict(),
+        "arrivals": source.describe(),
+        "sequence": None if sequence is None else "".join(map(str, sequence)),
+        "v_star": pair(values["bernoulli"]["optimal"]),
+        "clairvoyant": None if clair is None else pair(clair),
+        "optimum": optimum,
+        "optimum_kind": "clairvoyant" if fixed else "v_star",
+        "allocators": allocators,
+        "reachable_states": solution.reachable_states,
+        "seconds": solution.seconds,
+    }
+
+
+def optimality_gap(values: dict, total_reward: float) -> float:
+    """How far `total_reward` (a mean over trials, or an exact value) is below the optimum
+    of an `exact_values` dict."""
+    return values["optimum"]["total_reward"] - total_reward

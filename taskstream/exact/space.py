@@ -1,0 +1,150 @@
+"""The finite state space of dynamic programming: which states exist, and their indices.
+
+With the reward rewritten per delivery (SPEC.md: the total is
+-step_cost * H + delivery_reward * sum_k d_k (1/k + ... + 1/H)), `packed` and `missed`
+need not be part of the state, and the time step is the stage. What remains takes
+finitely many values: positions, boxes held, the belt's bits, and the human's
+(time_since_rest, tiredness) pair, of which a horizon reaches only a few dozen.
+Those pairs are found by running the kernel's own human outcomes (never a copy of the
+fatigue rule) and numbered as *tiredness codes*.
+
+A state's index packs, most significant first: human position (n + 2 values), human
+has_box, tiredness code, robot position (n + 3 values: the location indices 0..n+2),
+robot has_box, the n belt bits. Indices of reachable states are a sparse subset of
+0 .. size - 1; arrays indexed by them are dense and allocation-free to look up.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..conveyor import ConveyorConfig, kernel
+from ..conveyor.layout import (
+    BELT,
+    HUMAN_HAS_BOX,
+    HUMAN_POS,
+    HUMAN_TIME_SINCE_REST,
+    HUMAN_TIREDNESS,
+    MISSED,
+    PACKED,
+    ROBOT_HAS_BOX,
+    ROBOT_POS,
+    STATE_SIZE,
+    TIME_STEP,
+)
+from ..conveyor.state import ConveyorState, encode
+
+#: `state_index` of a state outside the space (a tiredness the table does not hold).
+NOT_IN_SPACE = -1
+
+
+@dataclass(frozen=True, eq=False)
+class StateSpace:
+    """The tiredness codes of one configuration and horizon, and the index layout."""
+
+    n: int
+    horizon: int
+    code_start: np.ndarray
+    """[horizon + 2] int64: the codes with time_since_rest = k are code_start[k] .. [k+1] - 1."""
+    code_bits: np.ndarray
+    """[n_codes] int64: each code's tiredness as float64 bits (ascending within a block)."""
+    code_tsr: np.ndarray
+    """[n_codes] int64: each code's time_since_rest."""
+
+    @property
+    def n_codes(self) -> int:
+        return len(self.code_bits)
+
+    @property
+    def size(self) -> int:
+        """Length of a dense array over all indices (reachable or not)."""
+        return table_size(self.n, self.n_codes)
+
+    def index(self, state: ConveyorState) -> int:
+        return int(state_index(encode(state, self.n), self.n, self.code_start, self.code_bits))
+
+
+def table_size(n: int, n_codes: int) -> int:
+    return (n + 2) * 2 * n_codes * (n + 3) * 2 * (1 << n)
+
+
+def build_space(config: ConveyorConfig) -> StateSpace:
+    """Number the (time_since_rest, tiredness) pairs the human can reach within the horizon.
+
+    Breadth first over stages from the initial state, through every human action and
+    every outcome the kernel gives it (the robot resting at home, the belt empty: the
+    human's fatigue depends on neither).
+    """
+    n, p = config.n, config.params()
+    rest = n + 3
+    s = encode(ConveyorState.initial(n), n)
+    out = np.empty(STATE_SIZE, dtype=np.int64)
+    failed = np.empty(n + 1, dtype=np.int64)
+    dest = np.empty(n + 1, dtype=np.int64)
+    prob = np.empty(n + 1, dtype=np.float64)
+    seen = {(0, int(s[HUMAN_TIREDNESS]))}
+    frontier = set(seen)
+    for _ in range(config.horizon):
+        reached = set()
+        for tsr, bits in frontier:
+            s[HUMAN_TIME_SINCE_REST] = tsr
+            s[HUMAN_TIREDNESS] = bits
+            for human_action in range(n + 4):
+                count = kernel.human_outcomes(s, human_action, p, failed, dest, prob)
+                for k in range(count):
+                    kernel.apply_outcome(
+                        s, out, rest, human_action, failed[k] == 1, dest[k], 0, 0, p
+                    )
+                    reached.add((int(out[HUMAN_TIME_SINCE_REST]), int(out[HUMAN_TIREDNESS])))
+        frontier = reached - seen
+        seen |= reached
+    codes = sorted(seen)
+    max_tsr = codes[-1][0]
+    code_tsr = np.array([c[0] for c in codes], dtype=np.int64)
+    code_bits = np.array([c[1] for c in codes], dtype=np.int64)
+    code_start = np.searchsorted(code_tsr, np.arange(max_tsr + 2)).astype(np.int64)
+    return StateSpace(n, config.horizon, code_start, code_bits, code_tsr)
+
+
+@njit(cache=True)
+def state_index(s, n, code_start, code_bits):
+    """The index of kernel row `s` (packed, missed and time_step ignored), or NOT_IN_SPACE."""
+    tsr = s[HUMAN_TIME_SINCE_REST]
+    if tsr < 0 or tsr + 1 >= code_start.shape[0]:
+        return NOT_IN_SPACE
+    code = -1
+    bits = s[HUMAN_TIREDNESS]
+    for k in range(code_start[tsr], code_start[tsr + 1]):
+        if code_bits[k] == bits:
+            code = k
+            break
+    if code < 0:
+        return NOT_IN_SPACE
+    idx = s[HUMAN_POS] * 2 + s[HUMAN_HAS_BOX]
+    idx = idx * code_bits.shape[0] + code
+    idx = (idx * (n + 3) + s[ROBOT_POS]) * 2 + s[ROBOT_HAS_BOX]
+    return (idx << n) | s[BELT]
+
+
+@njit(cache=True)
+def decode_index(idx, n, code_tsr, code_bits, time_step, out):
+    """Write into `out` the kernel row of index `idx` at `time_step` (packed, missed 0)."""
+    n_codes = code_bits.shape[0]
+    out[BELT] = idx & ((np.int64(1) << n) - 1)
+    rest = idx >> n
+    out[ROBOT_HAS_BOX] = rest % 2
+    rest //= 2
+    out[ROBOT_POS] = rest % (n + 3)
+    rest //= n + 3
+    code = rest % n_codes
+    rest //= n_codes
+    out[HUMAN_HAS_BOX] = rest % 2
+    out[HUMAN_POS] = rest // 2
+    out[HUMAN_TIREDNESS] = code_bits[code]
+    out[HUMAN_TIME_SINCE_REST] = code_tsr[code]
+    out[PACKED] = 0
+    out[MISSED] = 0
+    out[TIME_STEP] = time_step
