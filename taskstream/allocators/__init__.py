@@ -9,6 +9,16 @@ register("random", RandomAllocator)
 register("greedy", GreedyAllocator)
 register("heuristic", HeuristicAllocator)
 
+
+def _optimal(model, seed=None, *, arrivals="bernoulli", max_table_states=None):
+    """The dynamic programming policy (taskstream.exact), imported when first asked for."""
+    from ..exact.allocator import OptimalAllocator
+
+    return OptimalAllocator(model, seed, arrivals=arrivals, max_table_states=max_table_states)
+
+
+register("optimal", _optimal)
+
 __all__ = [
     "Allocator",
     "AllocatorLike",

@@ -8,10 +8,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import episode
+from . import episode, optimal
 from .common import CliError
 
-COMMANDS = (episode,)
+COMMANDS = (episode, optimal)
 
 
 def build_parser(argv: list[str]) -> argparse.ArgumentParser:

@@ -111,8 +111,8 @@ def check_size(config: ConveyorConfig, max_table_states: int = MAX_TABLE_STATES)
     if size > max_table_states:
         raise ValueError(
             f"n: got {config.n} (horizon {config.horizon}), a value table of {size} states; "
-            f"allowed: at most {max_table_states} (n <= 6 at horizon 30); pass "
-            "max_table_states to go further"
+            f"allowed: at most {max_table_states} (n <= 6 at horizon 30); raise it with "
+            "max_table_states (--max-table-states) to go further"
         )
 
 
@@ -208,11 +208,20 @@ def cached_solve(config: ConveyorConfig, sequence: tuple[int, ...] | None) -> So
     return solve(config, sequence)
 
 
+def default_sequence(config: ConveyorConfig) -> tuple[int, ...] | None:
+    """The fixed sequence solved beside Bernoulli arrivals: the paper's, cut to the horizon
+    (None if the horizon is longer)."""
+    if config.horizon > len(PAPER_SEQUENCE):
+        return None
+    return tuple(int(c) for c in PAPER_SEQUENCE[: config.horizon])
+
+
 def exact_values(
     config: ConveyorConfig,
     arrivals="paper",
     *,
     progress: Callable[[str, int, int], None] | None = None,
+    max_table_states: int = MAX_TABLE_STATES,
 ) -> dict:
     """The exact figures for `config` under `arrivals`, as one JSON-ready dict.
 
@@ -229,14 +238,13 @@ def exact_values(
     fixed = isinstance(source, FixedArrivals)
     if fixed:
         sequence = tuple(int(b) for b in source.draw(config.horizon))
-    elif config.horizon <= len(PAPER_SEQUENCE):
-        sequence = tuple(int(c) for c in PAPER_SEQUENCE[: config.horizon])
     else:
-        sequence = None
+        sequence = default_sequence(config)
+    check_size(config, max_table_states)
     if progress is None:
         solution = cached_solve(config, sequence)
     else:
-        solution = solve(config, sequence, progress=progress)
+        solution = solve(config, sequence, progress=progress, max_table_states=max_table_states)
     values = solution.values
     mode = "fixed" if fixed else "bernoulli"
 

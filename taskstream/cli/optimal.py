@@ -1,0 +1,106 @@
+"""`taskstream optimal`: the optimum, the clairvoyant bound and the allocators' exact values."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..conveyor import ConveyorModel
+from ..exact import MAX_TABLE_STATES, exact_values
+from .common import CliError, add_scenario_flags, int_arg, scenario_from_args
+
+
+def add_parser(commands, argv: list[str]) -> None:
+    parser = commands.add_parser(
+        "optimal",
+        help="exact dynamic programming: the optimum, the clairvoyant bound, and the exact "
+        "expected reward of random, greedy and heuristic",
+        description="Solve the scenario exactly by dynamic programming over its reachable "
+        "states: V* (the best policy when arrivals are Bernoulli(p), what a planner can "
+        "know), the clairvoyant bound for the fixed sequence (the best possible knowing "
+        "every arrival in advance), and the exact expected total reward and packed of "
+        "the optimal policy, random, greedy and heuristic under --arrivals. No sampling: "
+        "the figures are exact. n = 5 at horizon 30 takes minutes (docs/optimal.md).",
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print one JSON object instead of a table"
+    )
+    parser.add_argument(
+        "--max-table-states",
+        type=int_arg,
+        default=MAX_TABLE_STATES,
+        metavar="INT",
+        help=f"refuse configurations whose value table is larger (default {MAX_TABLE_STATES})",
+    )
+    add_scenario_flags(parser)
+    parser.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    config = scenario_from_args(args)
+    ConveyorModel(config)  # the same validation as every command
+    bar = None if args.json else _ProgressBar()
+    try:
+        values = exact_values(
+            config, args.arrivals, progress=bar, max_table_states=args.max_table_states
+        )
+    except ValueError as err:
+        raise CliError(str(err)) from None
+    finally:
+        if bar is not None:
+            bar.close()
+    if args.json:
+        print(json.dumps(values, indent=2))
+    else:
+        print(format_table(values))
+    return 0
+
+
+class _ProgressBar:
+    """tqdm bars for the forward and backward passes, on stderr (silent when not a TTY)."""
+
+    def __init__(self) -> None:
+        self.bars = {}
+
+    def __call__(self, phase: str, done: int, total: int) -> None:
+        from tqdm import tqdm
+
+        if phase not in self.bars:
+            self.bars[phase] = tqdm(
+                total=total, desc=f"{phase} pass", unit="stage", leave=False, disable=None
+            )
+        self.bars[phase].update(done - self.bars[phase].n)
+
+    def close(self) -> None:
+        for bar in self.bars.values():
+            bar.close()
+
+
+def format_table(values: dict) -> str:
+    c = values["config"]
+    seq = values["sequence"]
+    lines = [
+        f"exact values: n={c['n']}, horizon {c['horizon']}, p_arrival {c['p_arrival']}, "
+        f"lr_bias {c['lr_bias']}; arrivals {values['arrivals']}",
+        f"{values['reachable_states']:,} reachable (state, stage) pairs, solved in "
+        f"{values['seconds']:.1f} s",
+        "",
+        f"{'':44s}{'total reward':>14s}{'packed':>12s}{'gap':>12s}",
+    ]
+
+    def line(label, pair, gap=""):
+        return f"{label:44s}{pair['total_reward']:14.6f}{pair['packed']:12.6f}{gap:>12s}"
+
+    lines.append(line("V* (optimal policy, Bernoulli arrivals)", values["v_star"]))
+    if values["clairvoyant"] is not None:
+        lines.append(line(f"clairvoyant bound (sequence {seq})", values["clairvoyant"]))
+    lines.append("")
+    lines.append(
+        f"allocators under arrivals {values['arrivals']} (gap: below the "
+        f"{'clairvoyant bound' if values['optimum_kind'] == 'clairvoyant' else 'V*'})"
+    )
+    best = values["optimum"]["total_reward"]
+    for name, pair in values["allocators"].items():
+        label = "optimal (the V* policy)" if name == "optimal" else name
+        lines.append(line(f"  {label}", pair, f"{best - pair['total_reward']:.6f}"))
+    return "\n".join(lines)

@@ -1,0 +1,50 @@
+"""The `optimal` allocator: plays the dynamic programming policy, looked up by state."""
+
+from __future__ import annotations
+
+from ..allocators.base import Allocator
+from ..conveyor import ConveyorModel, ConveyorState, make_arrivals
+from ..conveyor.arrivals import FixedArrivals
+from .solve import MAX_TABLE_STATES, cached_solve, check_size, default_sequence
+
+
+class OptimalAllocator(Allocator):
+    """The Bernoulli-optimal policy (arrivals="bernoulli"), or, given a fixed sequence
+    ("paper" or a 0/1 string), the clairvoyant optimum for it, which knows the future
+    arrivals and is only meaningful in trials run on that sequence.
+
+    The policy is solved at construction (minutes for n = 5 at horizon 30) and kept for
+    the last two configurations asked in the process. It covers the states reachable
+    from the initial state within the configuration's horizon; any other state is a
+    ValueError. Configurations whose value table exceeds `max_table_states` are refused.
+    """
+
+    name = "optimal"
+
+    def __init__(
+        self,
+        model: ConveyorModel,
+        seed: int | None = None,
+        *,
+        arrivals: str = "bernoulli",
+        max_table_states: int | None = None,
+    ) -> None:
+        limit = MAX_TABLE_STATES if max_table_states is None else max_table_states
+        if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
+            raise ValueError(f"max_table_states: got {limit!r}; allowed: an integer >= 1")
+        source = make_arrivals(arrivals, model.config.p_arrival)
+        check_size(model.config, limit)
+        self.clairvoyant = isinstance(source, FixedArrivals)
+        if self.clairvoyant:
+            sequence = tuple(int(b) for b in source.draw(model.config.horizon))
+        else:
+            sequence = default_sequence(model.config)
+        self.solution = cached_solve(model.config, sequence)
+        self.arrivals = source.describe()
+        super().__init__(model, seed)
+
+    def act(self, state: ConveyorState) -> tuple[int, int]:
+        return self.solution.joint_action(state, clairvoyant=self.clairvoyant)
+
+    def __repr__(self) -> str:
+        return f"OptimalAllocator(n={self.model.n}, arrivals={self.arrivals!r})"
