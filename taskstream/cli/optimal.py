@@ -81,7 +81,8 @@ def format_table(values: dict) -> str:
     seq = values["sequence"]
     lines = [
         f"exact values: n={c['n']}, horizon {c['horizon']}, p_arrival {c['p_arrival']}, "
-        f"lr_bias {c['lr_bias']}; arrivals {values['arrivals']}",
+        f"lr_bias {c['lr_bias']}; arrivals {values['arrivals']}"
+        + (f"; fixed sequence {seq}" if seq is not None else ""),
         f"{values['reachable_states']:,} reachable (state, stage) pairs, solved in "
         f"{values['seconds']:.1f} s",
         "",
@@ -93,7 +94,7 @@ def format_table(values: dict) -> str:
 
     lines.append(line("V* (optimal policy, Bernoulli arrivals)", values["v_star"]))
     if values["clairvoyant"] is not None:
-        lines.append(line(f"clairvoyant bound (sequence {seq})", values["clairvoyant"]))
+        lines.append(line("clairvoyant bound (the fixed sequence)", values["clairvoyant"]))
     lines.append("")
     lines.append(
         f"allocators under arrivals {values['arrivals']} (gap: below the "
