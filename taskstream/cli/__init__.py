@@ -8,10 +8,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import episode
+from . import episode, experiment
 from .common import CliError
 
-COMMANDS = (episode,)
+COMMANDS = (episode, experiment)
 
 
 def build_parser(argv: list[str]) -> argparse.ArgumentParser:

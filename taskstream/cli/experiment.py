@@ -1,0 +1,170 @@
+"""`taskstream experiment run|report|export`: run an experiment file, report, export."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..experiments import (
+    ExperimentFileError,
+    ResultsMismatchError,
+    ResultStore,
+    export_csv,
+    export_parquet,
+    load,
+    run_experiment,
+)
+from ..experiments.runner import BACKENDS
+from .common import CliError, int_arg
+
+
+def add_parser(commands, argv: list[str]) -> None:
+    parser = commands.add_parser(
+        "experiment",
+        help="run an experiment file, report on its results, export them",
+        description="Experiments: scenarios x allocators x trials from a TOML file, run in "
+        "parallel and resumable, reported beside the paper's tables (docs/experiments.md).",
+    )
+    sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
+
+    run = sub.add_parser(
+        "run",
+        help="run (or resume) an experiment file",
+        description="Run every trial of FILE not yet in the results database; each finished "
+        "trial is stored at once, so running the same command again resumes.",
+    )
+    run.add_argument("file", metavar="FILE", help="the experiment file (TOML)")
+    run.add_argument(
+        "--jobs",
+        type=int_arg,
+        default=None,
+        help="trials run at once (default: every core; on Ray, every CPU of the cluster)",
+    )
+    run.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="local",
+        help="local: a process pool on this machine; ray: a Ray cluster "
+        "(pip install 'taskstream[ray]') (default local)",
+    )
+    run.add_argument(
+        "--address", default=None, help="the Ray cluster's address (default: start a local Ray)"
+    )
+    run.add_argument(
+        "--results",
+        default=None,
+        metavar="PATH",
+        help="the SQLite database (default results/NAME.sqlite, NAME the experiment's name)",
+    )
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(handler=run_command)
+
+    report = sub.add_parser(
+        "report",
+        help="write the report (Markdown, HTML, PNG figures) of a results database",
+        description="Write report.md, report.html and the figures: the paper's tables with "
+        "ours beside them, paired differences, Fig. 3 and Fig. 4.",
+    )
+    report.add_argument("results", metavar="RESULTS", help="the SQLite results database")
+    report.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="output folder (default: RESULTS without .sqlite, plus '-report')",
+    )
+    report.add_argument(
+        "--experiment", default=None, help="which experiment, if the database holds several"
+    )
+    report.set_defaults(handler=report_command)
+
+    export = sub.add_parser("export", help="export a results database to CSV or Parquet")
+    export.add_argument("results", metavar="RESULTS", help="the SQLite results database")
+    export.add_argument(
+        "--format",
+        choices=("csv", "parquet"),
+        default="csv",
+        help="csv, or parquet (pip install 'taskstream[parquet]') (default csv)",
+    )
+    export.add_argument(
+        "--out",
+        default=None,
+        metavar="PATH",
+        help="output file (default: RESULTS with the format's suffix)",
+    )
+    export.add_argument("--experiment", default=None, help="only this experiment's trials")
+    export.set_defaults(handler=export_command)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    try:
+        spec = load(args.file)
+    except ExperimentFileError as err:
+        raise CliError(str(err)) from None
+    results = Path(args.results or Path("results") / f"{spec.name}.sqlite")
+    try:
+        summary = run_experiment(
+            spec,
+            results,
+            jobs=args.jobs,
+            backend=args.backend,
+            address=args.address,
+            progress=not args.quiet,
+        )
+    except (ResultsMismatchError, RuntimeError, ValueError) as err:
+        raise CliError(str(err)) from None
+    print(
+        f"{spec.name}: {summary.finished} trials run, {summary.skipped} already stored, "
+        f"{len(summary.failed)} failed, of {summary.planned}, in {summary.seconds:.0f} s; "
+        f"results in {results}"
+    )
+    if summary.failed:
+        print("failed trials are retried by running the same command again")
+        return 1
+    return 0
+
+
+def _open(path: str) -> ResultStore:
+    if not Path(path).is_file():
+        raise CliError(f"RESULTS: no file {path!r}; allowed: a database made by 'experiment run'")
+    return ResultStore(path)
+
+
+def _rows(store: ResultStore, experiment: str | None, *, one: bool) -> list[dict]:
+    names = store.experiments()
+    if experiment is not None and experiment not in names:
+        raise CliError(
+            f"--experiment: got {experiment!r}; allowed: {', '.join(names) or 'none stored'}"
+        )
+    if experiment is None and one and len(names) > 1:
+        raise CliError(f"--experiment: the database holds {', '.join(names)}; choose one")
+    return store.rows(experiment)
+
+
+def report_command(args: argparse.Namespace) -> int:
+    from ..experiments.report import write_report
+
+    with _open(args.results) as store:
+        rows = _rows(store, args.experiment, one=True)
+    if not rows:
+        raise CliError(f"RESULTS: {args.results} holds no trials")
+    out = Path(args.out) if args.out else _beside(args.results, "-report")
+    files = write_report(rows, out)
+    print(f"report: {files.html} (and {files.markdown.name}, {len(files.figures)} figures)")
+    return 0
+
+
+def export_command(args: argparse.Namespace) -> int:
+    with _open(args.results) as store:
+        rows = _rows(store, args.experiment, one=False)
+    out = Path(args.out) if args.out else _beside(args.results, f".{args.format}")
+    try:
+        (export_csv if args.format == "csv" else export_parquet)(rows, out)
+    except RuntimeError as err:
+        raise CliError(str(err)) from None
+    print(f"exported {len(rows)} trials to {out}")
+    return 0
+
+
+def _beside(path: str, suffix: str) -> Path:
+    p = Path(path)
+    return p.with_name(p.stem + suffix) if suffix.startswith("-") else p.with_suffix(suffix)

@@ -1,0 +1,33 @@
+"""Experiments: files that say what to compare, a resumable runner, statistics, reports.
+
+Data flows one way: experiment file -> trial tasks -> trial rows in the store ->
+statistics -> report. Each stage takes and gives plain values.
+"""
+
+from .runner import TrialTask, plan, run_experiment, run_trial
+from .seeds import trial_seed
+from .spec import AllocatorSpec, ExperimentFileError, ExperimentSpec, ScenarioSpec, load, parse
+from .stats import Interval, PairedDifference, mean_interval, paired_difference
+from .store import ResultsMismatchError, ResultStore, export_csv, export_parquet
+
+__all__ = [
+    "AllocatorSpec",
+    "ExperimentFileError",
+    "ExperimentSpec",
+    "Interval",
+    "PairedDifference",
+    "ResultStore",
+    "ResultsMismatchError",
+    "ScenarioSpec",
+    "TrialTask",
+    "export_csv",
+    "export_parquet",
+    "load",
+    "mean_interval",
+    "paired_difference",
+    "parse",
+    "plan",
+    "run_experiment",
+    "run_trial",
+    "trial_seed",
+]

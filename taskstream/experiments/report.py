@@ -1,0 +1,448 @@
+"""The report of an experiment: the paper's tables with our figures beside them,
+every cell's metrics, paired differences, and the paper's Fig. 3 and Fig. 4.
+
+Input is the store's rows (plain dicts), output a folder with report.md,
+report.html and PNG figures. The document is a list of blocks rendered twice, so
+the Markdown and the HTML always say the same thing.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .reference import PAPER_ALLOCATORS, PAPER_RESULTS, PAPER_SETTINGS, PAPER_TABLES
+from .stats import Interval, mean_interval, paired_difference
+
+#: Metric -> (heading, decimals).
+METRIC_FORMAT = {
+    "total_reward": ("total reward", 1),
+    "packed": ("packed", 2),
+    "missed": ("missed", 2),
+    "arrived": ("arrived", 1),
+    "collisions": ("collisions", 2),
+    "human_failures": ("human failures", 2),
+    "rests": ("rests", 2),
+    "human_rests": ("human rests", 2),
+    "robot_rests": ("robot rests", 2),
+    "decision_seconds": ("planning s/decision", 4),
+    "wall_seconds": ("wall s/trial", 2),
+}
+SUMMARY_METRICS = (
+    "total_reward",
+    "packed",
+    "missed",
+    "collisions",
+    "human_failures",
+    "human_rests",
+    "robot_rests",
+    "decision_seconds",
+    "wall_seconds",
+)
+PAIRED_METRICS = ("total_reward", "packed")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """The trials of one allocator in one scenario, ordered by trial index."""
+
+    scenario: str
+    allocator: str
+    paper: str | None
+    n: int
+    config: dict
+    arrivals: str
+    rows: tuple[dict, ...]
+
+    def values(self, metric: str) -> np.ndarray:
+        return np.array([r[metric] for r in self.rows], dtype=np.float64)
+
+    def interval(self, metric: str) -> Interval:
+        return mean_interval(self.values(metric))
+
+    def by_trial(self, metric: str) -> dict[int, float]:
+        return {r["trial"]: r[metric] for r in self.rows}
+
+
+def cells_of(rows: list[dict]) -> list[Cell]:
+    """Group rows into cells: scenarios by (n, name), allocators in the paper's order."""
+    groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
+    for row in rows:
+        groups[row["scenario"], row["allocator"]].append(row)
+    cells = []
+    for (scenario, allocator), members in groups.items():
+        members.sort(key=lambda r: r["trial"])
+        first = members[0]
+        cells.append(
+            Cell(
+                scenario,
+                allocator,
+                first["paper"],
+                first["n"],
+                json.loads(first["scenario_config"]),
+                first["arrivals"],
+                tuple(members),
+            )
+        )
+    order = list(PAPER_ALLOCATORS)
+
+    def key(cell: Cell):
+        rank = order.index(cell.paper) if cell.paper in order else len(order)
+        return cell.n, cell.scenario, rank, cell.allocator
+
+    return sorted(cells, key=key)
+
+
+# --- the document ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Block:
+    kind: str
+    """"h1", "h2", "h3", "p", "table" or "img"."""
+    text: str = ""
+    header: tuple[str, ...] = ()
+    rows: tuple[tuple[str, ...], ...] = ()
+
+
+def _table(header, rows) -> Block:
+    return Block("table", header=tuple(header), rows=tuple(tuple(r) for r in rows))
+
+
+def _fmt(interval: Interval, metric: str) -> str:
+    return "—" if interval.n == 0 else interval.format(METRIC_FORMAT[metric][1])
+
+
+def _fmt_p(p: float) -> str:
+    if math.isnan(p):
+        return "—"
+    return "< 0.001" if p < 0.001 else f"{p:.3f}"
+
+
+def _paper_fmt(key: tuple[str, int], metric: str) -> str:
+    figure = PAPER_RESULTS.get(key, {}).get(metric)
+    if figure is None:
+        return "—"
+    digits = METRIC_FORMAT[metric][1]
+    if figure.half_width is None:
+        return f"{figure.mean:.{digits}f}"
+    return f"{figure.mean:.{digits}f} ± {figure.half_width:.{digits}f}"
+
+
+def _differences_from_paper(cell: Cell, *, trials: bool = True) -> list[str]:
+    """How a cell's settings differ from the paper's (horizon, lr_bias, arrivals, trials)."""
+    notes = []
+    for name in ("horizon", "lr_bias"):
+        if cell.config.get(name) != PAPER_SETTINGS[name]:
+            notes.append(f"{name} {cell.config.get(name)}")
+    if cell.arrivals != PAPER_SETTINGS["arrivals"]:
+        notes.append(f"arrivals {cell.arrivals}")
+    if trials and len(cell.rows) != PAPER_SETTINGS["trials"]:
+        notes.append(f"{len(cell.rows)} trials")
+    return notes
+
+
+def paper_table_blocks(cells: list[Cell]) -> list[Block]:
+    blocks = [Block("h2", "The paper's tables, ours beside them")]
+    blocks.append(
+        Block(
+            "p",
+            "Ours: mean ± half-width of the 95% Student-t interval over trials. Paper: as "
+            "published (SPEC.md). 'rests' counts rest actions of both agents.",
+        )
+    )
+    for table in PAPER_TABLES:
+        header = ["allocator", "n", "scenario", "trials"]
+        for metric in table.metrics:
+            name = METRIC_FORMAT[metric][0]
+            header += [f"{name} (ours)", f"{name} (paper)"]
+        rows, notes = [], []
+        for key in table.rows:
+            matches = [c for c in cells if c.paper == key[0] and c.n == key[1]]
+            if not matches:
+                rows.append(
+                    [PAPER_ALLOCATORS[key[0]], str(key[1]), "not run", "0"]
+                    + [x for m in table.metrics for x in ("—", _paper_fmt(key, m))]
+                )
+            for cell in matches:
+                row = [cell.allocator, str(cell.n), cell.scenario, str(len(cell.rows))]
+                for metric in table.metrics:
+                    row += [_fmt(cell.interval(metric), metric), _paper_fmt(key, metric)]
+                rows.append(row)
+                differs = _differences_from_paper(cell)
+                if differs:
+                    notes.append(f"{cell.allocator} in {cell.scenario}: {', '.join(differs)}")
+        blocks.append(Block("h3", table.title))
+        blocks.append(_table(header, rows))
+        if notes:
+            blocks.append(Block("p", "Differs from the paper's settings: " + "; ".join(notes)))
+    return blocks
+
+
+def summary_blocks(cells: list[Cell]) -> list[Block]:
+    blocks = [Block("h2", "Every allocator in every scenario")]
+    header = ["scenario", "allocator", "trials"] + [METRIC_FORMAT[m][0] for m in SUMMARY_METRICS]
+    rows = [
+        [c.scenario, c.allocator, str(len(c.rows))]
+        + [_fmt(c.interval(m), m) for m in SUMMARY_METRICS]
+        for c in cells
+    ]
+    blocks.append(_table(header, rows))
+    return blocks
+
+
+def paired_blocks(cells: list[Cell]) -> list[Block]:
+    blocks = [
+        Block("h2", "Paired differences"),
+        Block(
+            "p",
+            "Trial i of every allocator in a scenario meets the same arrivals and the same "
+            "draws of human and robot outcomes, so allocators are compared trial by trial: "
+            "mean of (A - B) ± 95% interval, and the two-sided paired t-test's p-value.",
+        ),
+    ]
+    by_scenario: dict[str, list[Cell]] = defaultdict(list)
+    for cell in cells:
+        by_scenario[cell.scenario].append(cell)
+    for scenario, members in by_scenario.items():
+        if len(members) < 2:
+            continue
+        header = ["A", "B", "pairs"]
+        for metric in PAIRED_METRICS:
+            header += [f"{METRIC_FORMAT[metric][0]}: A - B", "p"]
+        rows = []
+        for i, a in enumerate(members):
+            for b in members[i + 1 :]:
+                row = [b.allocator, a.allocator]
+                pairs = 0
+                for metric in PAIRED_METRICS:
+                    va, vb = a.by_trial(metric), b.by_trial(metric)
+                    trials = sorted(set(va) & set(vb))
+                    pairs = len(trials)
+                    d = paired_difference([vb[t] for t in trials], [va[t] for t in trials])
+                    row += [_fmt(d.difference, metric), _fmt_p(d.p_value)]
+                rows.append(row[:2] + [str(pairs)] + row[2:])
+        blocks.append(Block("h3", f"Scenario {scenario} (n = {members[0].n})"))
+        blocks.append(_table(header, rows))
+    return blocks
+
+
+# --- figures --------------------------------------------------------------------------
+
+
+def figure_distributions(cells: list[Cell], path: Path) -> None:
+    """Fig. 3: total reward and packed per allocator, one box and its trials each."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 4.5), layout="constrained")
+    jitter = np.random.default_rng(0)
+    for ax, metric in zip(fig.subplots(1, 2), ("total_reward", "packed"), strict=True):
+        data = [c.values(metric) for c in cells]
+        ax.boxplot(data, showmeans=True)
+        label = "paper's mean"
+        for k, (values, cell) in enumerate(zip(data, cells, strict=True), start=1):
+            ax.scatter(
+                k + jitter.uniform(-0.15, 0.15, values.size), values, s=8, alpha=0.4, color="C0"
+            )
+            figure = PAPER_RESULTS.get((cell.paper, cell.n), {}).get(metric)
+            if figure is not None and not _differences_from_paper(cell, trials=False):
+                ax.scatter([k], [figure.mean], marker="D", color="C3", zorder=3, label=label)
+                label = None
+        ax.set_xticks(range(1, len(cells) + 1), [_wrap(c.allocator) for c in cells], fontsize=8)
+        ax.set_ylabel(METRIC_FORMAT[metric][0])
+        ax.grid(axis="y", alpha=0.3)
+        if ax.get_legend_handles_labels()[1]:
+            ax.legend(loc="upper left", fontsize=8)
+    fig.suptitle(f"Distribution over trials, scenario {cells[0].scenario} (n = {cells[0].n})")
+    fig.savefig(path, dpi=110)
+
+
+def figure_belt_lengths(cells: list[Cell], path: Path) -> bool:
+    """Fig. 4: mean total reward and packed against n, a band of one standard deviation.
+
+    Draws every allocator run at two or more belt lengths; False if there is none.
+    """
+    from matplotlib.figure import Figure
+
+    by_label: dict[str, dict[int, Cell]] = defaultdict(dict)
+    for cell in cells:
+        by_label[cell.allocator].setdefault(cell.n, cell)
+    lines = {label: ns for label, ns in by_label.items() if len(ns) >= 2}
+    if not lines:
+        return False
+    fig = Figure(figsize=(11, 4.5), layout="constrained")
+    for ax, metric in zip(fig.subplots(1, 2), ("total_reward", "packed"), strict=True):
+        for k, (label, ns) in enumerate(lines.items()):
+            xs = sorted(ns)
+            stats = [ns[x].interval(metric) for x in xs]
+            means = np.array([s.mean for s in stats])
+            sds = np.nan_to_num(np.array([s.sd for s in stats]))
+            ax.plot(xs, means, marker="o", color=f"C{k}", label=label)
+            ax.fill_between(xs, means - sds, means + sds, color=f"C{k}", alpha=0.2)
+        paper = sorted(
+            (n, f[metric].mean) for (key, n), f in PAPER_RESULTS.items() if key == "mcts_heuristic"
+        )
+        ax.plot(*zip(*paper, strict=True), "kx--", label="paper: MCTS, heuristic rollouts")
+        ax.set_xlabel("belt length n")
+        ax.set_ylabel(f"mean {METRIC_FORMAT[metric][0]}")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Against belt length (band: one standard deviation over trials)")
+    fig.savefig(path, dpi=110)
+    return True
+
+
+def _wrap(label: str) -> str:
+    return label.replace(", ", ",\n")
+
+
+# --- rendering ------------------------------------------------------------------------
+
+
+def render_markdown(blocks: list[Block]) -> str:
+    out = []
+    for b in blocks:
+        if b.kind in ("h1", "h2", "h3"):
+            out.append("#" * int(b.kind[1]) + " " + b.text)
+        elif b.kind == "p":
+            out.append(b.text)
+        elif b.kind == "img":
+            out.append(f"![{b.header[0] if b.header else ''}]({b.text})")
+        elif b.kind == "table":
+            cells = [[c.replace("|", "\\|") for c in row] for row in (b.header, *b.rows)]
+            out.append("| " + " | ".join(cells[0]) + " |")
+            out.append("|" + "|".join("---" for _ in b.header) + "|")
+            out.extend("| " + " | ".join(row) + " |" for row in cells[1:])
+        out.append("")
+    return "\n".join(out)
+
+
+_CSS = (
+    "body{font-family:system-ui,sans-serif;max-width:75em;margin:2em auto;padding:0 1em}"
+    "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:.3em .6em;"
+    "text-align:right}th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}"
+    "img{max-width:100%}"
+)
+
+
+def render_html(blocks: list[Block], title: str) -> str:
+    e = html.escape
+    out = [
+        "<!DOCTYPE html>",
+        f'<html lang="en"><head><meta charset="utf-8"><title>{e(title)}</title>',
+        f"<style>{_CSS}</style></head><body>",
+    ]
+    for b in blocks:
+        if b.kind in ("h1", "h2", "h3"):
+            out.append(f"<{b.kind}>{e(b.text)}</{b.kind}>")
+        elif b.kind == "p":
+            out.append(f"<p>{e(b.text)}</p>")
+        elif b.kind == "img":
+            alt = b.header[0] if b.header else ""
+            out.append(f'<figure><img src="{e(b.text)}" alt="{e(alt)}"></figure>')
+        elif b.kind == "table":
+            out.append("<table><thead><tr>" + "".join(f"<th>{e(c)}</th>" for c in b.header))
+            out.append("</tr></thead><tbody>")
+            for row in b.rows:
+                out.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
+            out.append("</tbody></table>")
+    out.append("</body></html>")
+    return "\n".join(out)
+
+
+@dataclass(frozen=True)
+class ReportFiles:
+    markdown: Path
+    html: Path
+    figures: tuple[Path, ...]
+
+
+def write_report(rows: list[dict], out_dir: str | Path, *, title: str | None = None) -> ReportFiles:
+    """Write report.md, report.html and the figures of one experiment's rows."""
+    if not rows:
+        raise ValueError("report: no trials to report; run the experiment first")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    experiments = sorted({r["experiment"] for r in rows})
+    title = title or f"Experiment {', '.join(experiments)}"
+    cells = cells_of(rows)
+    versions = sorted({r["version"] or "?" for r in rows})
+    blocks = [
+        Block("h1", title),
+        Block(
+            "p",
+            f"{len(rows)} trials in {len(cells)} (scenario, allocator) cells; taskstream "
+            f"{', '.join(versions)}; {sum(r['wall_seconds'] or 0 for r in rows):.0f} s of "
+            "trial wall time in all.",
+        ),
+    ]
+    blocks += paper_table_blocks(cells)
+    blocks += summary_blocks(cells)
+    blocks += paired_blocks(cells)
+
+    figures = []
+    blocks.append(Block("h2", "Figures"))
+    scenarios = list(dict.fromkeys(c.scenario for c in cells))
+    for k, scenario in enumerate(scenarios):
+        members = [c for c in cells if c.scenario == scenario]
+        path = out / f"fig3-{scenario}.png"
+        figure_distributions(members, path)
+        figures.append(path)
+        caption = (
+            f"Fig. 3{'' if k == 0 else ' (more)'}: distributions of total reward and packed "
+            f"per allocator, scenario {scenario} (n = {members[0].n}); red diamonds: the paper's "
+            "means (where the settings are the paper's)."
+        )
+        blocks += [Block("h3", caption), Block("img", path.name, header=(caption,))]
+    path = out / "fig4.png"
+    if figure_belt_lengths(cells, path):
+        figures.append(path)
+        caption = (
+            "Fig. 4: mean total reward and packed against belt length, with a band of one "
+            "standard deviation; crosses: the paper's MCTS with heuristic rollouts."
+        )
+        blocks += [Block("h3", caption), Block("img", path.name, header=(caption,))]
+    else:
+        blocks.append(Block("p", "Fig. 4 needs an allocator run at two or more belt lengths."))
+    blocks.append(Block("h2", "Settings"))
+    blocks.append(_settings_table(cells))
+
+    md = out / "report.md"
+    md.write_text(render_markdown(blocks), encoding="utf-8")
+    page = out / "report.html"
+    page.write_text(render_html(blocks, title), encoding="utf-8")
+    return ReportFiles(md, page, tuple(figures))
+
+
+def _settings_table(cells: list[Cell]) -> Block:
+    rows = []
+    for c in cells:
+        first = c.rows[0]
+        changed = {
+            k: v for k, v in c.config.items() if k not in ("n",) and v != _default_config().get(k)
+        }
+        rows.append(
+            [
+                c.scenario,
+                str(c.n),
+                c.arrivals,
+                json.dumps(changed) if changed else "defaults",
+                c.allocator,
+                first["allocator_name"],
+                first["allocator_options"],
+            ]
+        )
+    header = ["scenario", "n", "arrivals", "other fields", "allocator", "name", "options"]
+    return _table(header, rows)
+
+
+def _default_config() -> dict:
+    from ..conveyor import ConveyorConfig
+
+    return ConveyorConfig().to_dict()

@@ -1,0 +1,271 @@
+"""Running an experiment: pending trials out to workers, finished rows into the store.
+
+A trial is a plain `TrialTask` value; `run_trial` turns it into a row in any process
+(it builds a fresh model and allocator, so a trial's result depends on its task
+alone, never on which worker ran it or what ran before). The main process writes
+each row to the store the moment it arrives, so a run can be killed at any point
+and resumed: finished trials are skipped.
+
+Backends: "local", a process pool over the machine's cores ("spawn" processes:
+no inherited state), or `jobs=1` in this process; "ray", remote tasks on a Ray
+cluster (`ray.init(address=...)`), or on a local Ray started for the run.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import datetime
+import json
+import multiprocessing
+import os
+import platform
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..allocators import make_allocator
+from ..conveyor import ConveyorConfig, ConveyorModel
+from ..episode import run_episode
+from .seeds import trial_seed
+from .spec import ExperimentSpec
+from .store import ResultsMismatchError, ResultStore
+
+BACKENDS = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class TrialTask:
+    """Everything one trial needs, as plain values (so it pickles to any worker)."""
+
+    experiment: str
+    scenario: str
+    config: ConveyorConfig
+    arrivals: str
+    allocator: str
+    """The allocator's label."""
+    allocator_name: str
+    options: tuple[tuple[str, object], ...]
+    paper: str | None
+    trial: int
+    seed: int
+
+    @property
+    def key(self) -> tuple[str, str, int]:
+        return self.scenario, self.allocator, self.trial
+
+
+def plan(spec: ExperimentSpec) -> list[TrialTask]:
+    """Every trial of the experiment, trial index outermost.
+
+    That order keeps the progress rate (and so its estimate of the time left) steady,
+    and leaves a stopped run with paired trials of every allocator.
+    """
+    return [
+        TrialTask(
+            experiment=spec.name,
+            scenario=scenario.name,
+            config=scenario.config,
+            arrivals=scenario.arrivals,
+            allocator=allocator.label,
+            allocator_name=allocator.name,
+            options=allocator.options,
+            paper=allocator.paper,
+            trial=i,
+            seed=trial_seed(spec.seed, scenario.name, i),
+        )
+        for i in range(spec.trials)
+        for scenario, allocator in spec.cells()
+    ]
+
+
+def run_trial(task: TrialTask) -> dict:
+    """Run one trial and return its store row."""
+    from .. import __version__
+
+    tic = time.perf_counter()
+    model = ConveyorModel(task.config)
+    allocator = make_allocator(task.allocator_name, model, seed=task.seed, **dict(task.options))
+    record = run_episode(model, allocator, task.arrivals, seed=task.seed)
+    wall = time.perf_counter() - tic
+    return {
+        "experiment": task.experiment,
+        "scenario": task.scenario,
+        "allocator": task.allocator,
+        "trial": task.trial,
+        "allocator_name": task.allocator_name,
+        "allocator_options": json.dumps(dict(task.options), sort_keys=True),
+        "paper": task.paper,
+        "n": task.config.n,
+        "scenario_config": json.dumps(task.config.to_dict(), sort_keys=True),
+        "arrivals": task.arrivals,
+        **record.metrics(),
+        "deliveries": json.dumps(list(record.deliveries)),
+        "wall_seconds": wall,
+        "version": __version__,
+        "host": platform.node(),
+        "finished_at": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+    }
+
+
+def pending(spec: ExperimentSpec, store: ResultStore) -> list[TrialTask]:
+    """The planned trials not yet in the store, after checking the stored ones still fit."""
+    tasks = plan(spec)
+    stored = store.settings(spec.name)
+    for task in tasks:
+        old = stored.get(task.key)
+        if old is None:
+            continue
+        now = {
+            "allocator_name": task.allocator_name,
+            "allocator_options": json.dumps(dict(task.options), sort_keys=True),
+            "scenario_config": json.dumps(task.config.to_dict(), sort_keys=True),
+            "arrivals": task.arrivals,
+            "seed": task.seed,
+        }
+        for column, value in now.items():
+            if old[column] != value:
+                raise ResultsMismatchError(
+                    f"{store.path}: trial {task.trial} of scenario {task.scenario!r}, allocator "
+                    f"{task.allocator!r} was run with {column} {old[column]!r}, the file now says "
+                    f"{value!r}; allowed: the same settings, or another --results file"
+                )
+    return [task for task in tasks if task.key not in stored]
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What a run did."""
+
+    planned: int
+    skipped: int
+    finished: int
+    failed: tuple[tuple[TrialTask, str], ...]
+    seconds: float
+
+
+def run_experiment(
+    spec: ExperimentSpec,
+    results: str | Path,
+    *,
+    jobs: int | None = None,
+    backend: str = "local",
+    address: str | None = None,
+    progress: bool = True,
+) -> RunSummary:
+    """Run every pending trial of `spec`, storing each in `results` as it finishes."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: got {backend!r}; allowed: {', '.join(BACKENDS)}")
+    if jobs is not None and (not isinstance(jobs, int) or jobs < 1):
+        raise ValueError(f"jobs: got {jobs!r}; allowed: an integer >= 1")
+    tic = time.perf_counter()
+    with ResultStore(results) as store:
+        todo = pending(spec, store)
+        planned = spec.n_trials
+        failed: list[tuple[TrialTask, str]] = []
+        finished = 0
+        bar = _progress(len(todo), planned - len(todo), spec.name, progress)
+        stream = _run_here([])
+        try:
+            if backend == "ray":
+                stream = _run_ray(todo, jobs, address)
+            elif jobs == 1 or len(todo) <= 1:
+                stream = _run_here(todo)
+            else:
+                stream = _run_pool(todo, jobs or os.cpu_count() or 1)
+            for task, row, error in stream:
+                if error is None:
+                    finished += store.add(row)
+                else:
+                    failed.append((task, error))
+                    bar.write(
+                        f"trial {task.trial} of {task.scenario!r} / {task.allocator!r} failed: "
+                        f"{error}"
+                    )
+                bar.update(1)
+        finally:
+            stream.close()  # stops the workers when the run is interrupted
+            bar.close()
+    return RunSummary(
+        planned, planned - len(todo), finished, tuple(failed), time.perf_counter() - tic
+    )
+
+
+Outcome = tuple[TrialTask, dict | None, str | None]
+
+
+def _describe(err: BaseException) -> str:
+    return f"{type(err).__name__}: {err}"
+
+
+def _run_here(tasks: list[TrialTask]) -> Iterator[Outcome]:
+    for task in tasks:
+        try:
+            yield task, run_trial(task), None
+        except Exception as err:
+            yield task, None, _describe(err)
+
+
+def _run_pool(tasks: list[TrialTask], jobs: int) -> Iterator[Outcome]:
+    context = multiprocessing.get_context("spawn")
+    pool = cf.ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context)
+    try:
+        futures = {pool.submit(run_trial, task): task for task in tasks}
+        for future in cf.as_completed(futures):
+            task = futures[future]
+            try:
+                yield task, future.result(), None
+            except Exception as err:
+                yield task, None, _describe(err)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_ray(tasks: list[TrialTask], jobs: int | None, address: str | None) -> Iterator[Outcome]:
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError(
+            "the ray backend needs Ray; install it with: pip install 'taskstream[ray]'"
+        ) from None
+    started = not ray.is_initialized()
+    if started:
+        ray.init(address=address, runtime_env=_ray_runtime_env(address), log_to_driver=False)
+    try:
+        remote = ray.remote(num_cpus=1)(run_trial)
+        limit = jobs or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        queue = list(reversed(tasks))
+        running: dict = {}
+        while queue or running:
+            while queue and len(running) < limit:
+                task = queue.pop()
+                running[remote.remote(task)] = task
+            done, _ = ray.wait(list(running), num_returns=1)
+            for ref in done:
+                task = running.pop(ref)
+                try:
+                    yield task, ray.get(ref), None
+                except Exception as err:
+                    yield task, None, _describe(getattr(err, "cause", None) or err)
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _ray_runtime_env(address: str | None) -> dict:
+    """Workers must import this very taskstream: on a local Ray, from where it is; on a
+    cluster, shipped with the job (its dependencies must be installed on the nodes)."""
+    import taskstream
+
+    package = Path(taskstream.__file__).parent
+    if address is None:
+        path = [str(package.parent), *filter(None, [os.environ.get("PYTHONPATH")])]
+        return {"env_vars": {"PYTHONPATH": os.pathsep.join(path)}}
+    return {"py_modules": [str(package)]}
+
+
+def _progress(total: int, skipped: int, name: str, enabled: bool):
+    from tqdm import tqdm
+
+    desc = f"{name}" + (f" ({skipped} done before)" if skipped else "")
+    return tqdm(total=total, desc=desc, unit="trial", disable=not enabled, dynamic_ncols=True)

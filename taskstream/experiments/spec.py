@@ -1,0 +1,368 @@
+"""Experiment files: TOML naming scenarios x allocators x trials, parsed into frozen values.
+
+    [experiment]
+    name = "paper"          # names the results and keys the trials
+    seed = 2024             # base seed: every trial's seed derives from it
+    trials = 50
+
+    [[allocator]]
+    label = "MCTS, heuristic rollouts"   # unique; how tables and figures name it
+    name = "mcts"                        # a registered allocator or "pkg.module:Class"
+    paper = "mcts_heuristic"             # optional: the paper's row to stand beside
+    options = { rollout = "heuristic", iterations = 2000 }
+
+    [[scenario]]
+    name = "n5"             # unique; keys the trials' seeds
+    arrivals = "paper"      # "paper", "bernoulli" or a 0/1 string
+    allocators = ["..."]    # optional: labels to run here (default: every allocator)
+    n = 5                   # any other key is a ConveyorConfig field
+
+Everything is checked at load, allocators and scenarios by building them, and a
+mistake is one line naming the file, the line, the key and what is allowed.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import tomllib
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..allocators import make_allocator
+from ..conveyor import ConveyorConfig, ConveyorModel, FixedArrivals, make_arrivals
+from .reference import PAPER_ALLOCATORS
+
+EXPERIMENT_KEYS = ("name", "seed", "trials", "description")
+ALLOCATOR_KEYS = ("label", "name", "options", "paper")
+SCENARIO_KEYS = ("name", "arrivals", "allocators")
+TOP_KEYS = ("experiment", "allocator", "scenario")
+_NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+class ExperimentFileError(ValueError):
+    """A mistake in an experiment file: `FILE:LINE: key: what is wrong; allowed: ...`."""
+
+
+@dataclass(frozen=True)
+class AllocatorSpec:
+    """One allocator of an experiment: its label, registry name and options."""
+
+    label: str
+    name: str
+    options: tuple[tuple[str, object], ...] = ()
+    """Keyword options, sorted by name (a tuple so the value stays frozen)."""
+    paper: str | None = None
+    """The paper's row (a key of reference.PAPER_ALLOCATORS) this allocator stands for."""
+
+    @property
+    def options_dict(self) -> dict:
+        return dict(self.options)
+
+    def options_json(self) -> str:
+        return json.dumps(self.options_dict, sort_keys=True)
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """One scenario: a configuration, an arrival source and the allocators run in it."""
+
+    name: str
+    config: ConveyorConfig
+    arrivals: str
+    """"paper", "bernoulli" or a 0/1 string."""
+    allocators: tuple[str, ...]
+    """Labels of the allocators run in this scenario, in the file's order."""
+
+    def config_json(self) -> str:
+        return json.dumps(self.config.to_dict(), sort_keys=True)
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """A whole experiment file."""
+
+    name: str
+    seed: int
+    trials: int
+    allocators: tuple[AllocatorSpec, ...]
+    scenarios: tuple[ScenarioSpec, ...]
+    description: str = ""
+    source: str | None = field(default=None, compare=False)
+    """The file it was read from."""
+
+    def allocator(self, label: str) -> AllocatorSpec:
+        return next(a for a in self.allocators if a.label == label)
+
+    def cells(self) -> Iterator[tuple[ScenarioSpec, AllocatorSpec]]:
+        """Every (scenario, allocator) pair that the experiment runs."""
+        for scenario in self.scenarios:
+            for label in scenario.allocators:
+                yield scenario, self.allocator(label)
+
+    @property
+    def n_trials(self) -> int:
+        return self.trials * sum(1 for _ in self.cells())
+
+
+def load(path: str | Path, *, build: bool = True) -> ExperimentSpec:
+    """Read and check an experiment file; `build=False` skips building the allocators."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise ExperimentFileError(f"{path}: cannot read ({err.strerror})") from None
+    return parse(text, source=str(path), build=build)
+
+
+def parse(text: str, *, source: str = "<experiment>", build: bool = True) -> ExperimentSpec:
+    """Parse an experiment file's text (see the module docstring for the format)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ExperimentFileError(f"{source}: not valid TOML: {err}") from None
+    return _Checker(text, source).experiment(data, build)
+
+
+class _Checker:
+    """Turns the parsed TOML into specs, naming key and line in every error."""
+
+    def __init__(self, text: str, source: str) -> None:
+        self.source = source
+        self.lines = key_lines(text)
+
+    def fail(self, path: tuple, message: str):
+        line = self.line_of(path)
+        where = f"{self.source}:{line}" if line else self.source
+        raise ExperimentFileError(f"{where}: {format_path(path)}: {message}")
+
+    def line_of(self, path: tuple) -> int | None:
+        for k in range(len(path), 0, -1):
+            if path[:k] in self.lines:
+                return self.lines[path[:k]]
+        return None
+
+    def unknown_keys(self, table: dict, path: tuple, allowed) -> None:
+        for key in table:
+            if key not in allowed:
+                self.fail(path + (key,), f"unknown key; allowed: {', '.join(allowed)}")
+
+    def string(self, table: dict, path: tuple, key: str, *, required: bool = True, pattern=None):
+        if key not in table:
+            if required:
+                self.fail(path, f"missing key {key!r}; allowed: a string")
+            return None
+        value = table[key]
+        if not isinstance(value, str) or not value.strip():
+            self.fail(path + (key,), f"got {value!r}; allowed: a non-empty string")
+        if pattern is not None and not pattern.match(value):
+            self.fail(
+                path + (key,),
+                f"got {value!r}; allowed: letters, digits, '_', '.', '-' (a letter or digit first)",
+            )
+        return value
+
+    def integer(self, table: dict, path: tuple, key: str, low: int, default=None):
+        if key not in table:
+            if default is None:
+                self.fail(path, f"missing key {key!r}; allowed: an integer >= {low}")
+            return default
+        value = table[key]
+        if not isinstance(value, int) or isinstance(value, bool) or value < low:
+            self.fail(path + (key,), f"got {value!r}; allowed: an integer >= {low}")
+        return value
+
+    def array_of_tables(self, data: dict, key: str) -> list[dict]:
+        items = data.get(key)
+        if not isinstance(items, list) or not items or not all(isinstance(t, dict) for t in items):
+            self.fail((key,), f"missing or not a list of tables; allowed: one or more [[{key}]]")
+        return items
+
+    def experiment(self, data: dict, build: bool) -> ExperimentSpec:
+        self.unknown_keys(data, (), TOP_KEYS)
+        head = data.get("experiment")
+        if not isinstance(head, dict):
+            self.fail(
+                ("experiment",),
+                "missing table [experiment]; allowed: a table with name, seed, trials",
+            )
+        path = ("experiment",)
+        self.unknown_keys(head, path, EXPERIMENT_KEYS)
+        name = self.string(head, path, "name", pattern=_NAME_PATTERN)
+        seed = self.integer(head, path, "seed", 0, default=0)
+        trials = self.integer(head, path, "trials", 1)
+        description = head.get("description", "")
+        if not isinstance(description, str):
+            self.fail(path + ("description",), f"got {description!r}; allowed: a string")
+        allocators = self.allocators(self.array_of_tables(data, "allocator"))
+        scenarios = self.scenarios(self.array_of_tables(data, "scenario"), allocators)
+        spec = ExperimentSpec(
+            name=name,
+            seed=seed,
+            trials=trials,
+            allocators=allocators,
+            scenarios=scenarios,
+            description=description,
+            source=self.source,
+        )
+        if build:
+            self.build_all(spec)
+        return spec
+
+    def allocators(self, tables: list[dict]) -> tuple[AllocatorSpec, ...]:
+        specs = []
+        for i, table in enumerate(tables):
+            path = ("allocator", i)
+            self.unknown_keys(table, path, ALLOCATOR_KEYS)
+            name = self.string(table, path, "name")
+            label = self.string(table, path, "label", required=False) or name
+            if any(s.label == label for s in specs):
+                self.fail(path + ("label",), f"{label!r} is used twice; allowed: a unique label")
+            options = table.get("options", {})
+            if not isinstance(options, dict):
+                self.fail(path + ("options",), f"got {options!r}; allowed: a table of options")
+            paper = table.get("paper")
+            if paper is not None and paper not in PAPER_ALLOCATORS:
+                self.fail(
+                    path + ("paper",), f"got {paper!r}; allowed: {', '.join(PAPER_ALLOCATORS)}"
+                )
+            specs.append(AllocatorSpec(label, name, tuple(sorted(options.items())), paper))
+        return tuple(specs)
+
+    def scenarios(self, tables: list[dict], allocators) -> tuple[ScenarioSpec, ...]:
+        labels = [a.label for a in allocators]
+        allowed = SCENARIO_KEYS + ConveyorConfig.field_names()
+        specs = []
+        for i, table in enumerate(tables):
+            path = ("scenario", i)
+            self.unknown_keys(table, path, allowed)
+            name = self.string(table, path, "name", pattern=_NAME_PATTERN)
+            if any(s.name == name for s in specs):
+                self.fail(path + ("name",), f"{name!r} is used twice; allowed: a unique name")
+            fields = {k: v for k, v in table.items() if k not in SCENARIO_KEYS}
+            try:
+                config = ConveyorConfig(**fields)
+            except ValueError as err:
+                key, _, reason = str(err).partition(": ")
+                self.fail(path + ((key,) if key in fields else ()), reason if reason else str(err))
+            arrivals = self.arrivals(table.get("arrivals", "bernoulli"), config, path)
+            chosen = table.get("allocators", labels)
+            if not isinstance(chosen, list) or not chosen:
+                self.fail(path + ("allocators",), "allowed: a non-empty list of allocator labels")
+            for label in chosen:
+                if label not in labels:
+                    self.fail(
+                        path + ("allocators",),
+                        f"unknown allocator label {label!r}; allowed: "
+                        + ", ".join(repr(x) for x in labels),
+                    )
+            ordered = tuple(x for x in labels if x in chosen)
+            specs.append(ScenarioSpec(name, config, arrivals, ordered))
+        return tuple(specs)
+
+    def arrivals(self, value, config: ConveyorConfig, path: tuple) -> str:
+        if isinstance(value, list) and all(isinstance(b, int) for b in value):
+            value = "".join(str(b) for b in value)
+        try:
+            source = make_arrivals(value, config.p_arrival)
+        except ValueError as err:
+            self.fail(path + ("arrivals",), str(err).partition(": ")[2])
+        if isinstance(source, FixedArrivals) and len(source.bits) < config.horizon:
+            self.fail(
+                path + ("arrivals",),
+                f"the sequence has {len(source.bits)} steps but horizon is {config.horizon}; "
+                "allowed: a sequence at least as long as the horizon",
+            )
+        return value
+
+    def build_all(self, spec: ExperimentSpec) -> None:
+        """Build every allocator in every scenario it runs in, so bad options fail now."""
+        for scenario, allocator in spec.cells():
+            index = spec.allocators.index(allocator)
+            path = ("allocator", index)
+            try:
+                make_allocator(
+                    allocator.name, ConveyorModel(scenario.config), seed=0, **allocator.options_dict
+                )
+            except ValueError as err:
+                self.fail(self.option_path(path, allocator, str(err)), str(err))
+            except Exception as err:  # an allocator's own failure, still one line
+                self.fail(path + ("name",), f"building it failed: {type(err).__name__}: {err}")
+
+    @staticmethod
+    def option_path(path: tuple, allocator: AllocatorSpec, message: str) -> tuple:
+        """The key an allocator's ValueError is about: an option it names, else `name`."""
+        options = allocator.options_dict
+        unknown = re.search(r"unknown option\(s\) ([^;]+);", message)
+        if unknown:
+            first = unknown.group(1).split(",")[0].strip()
+            if first in options:
+                return path + ("options", first)
+        key = message.partition(":")[0].strip()
+        if key in options:
+            return path + ("options", key)
+        return path + ("name",)
+
+
+def format_path(path: tuple) -> str:
+    """("scenario", 1, "n") -> "scenario[1].n"."""
+    text = ""
+    for part in path:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else part)
+    return text or "(top level)"
+
+
+_HEADER = re.compile(r"^\s*(\[\[?)\s*([^\]]+?)\s*\]\]?\s*$")
+_KEY = re.compile(
+    r"""^\s*((?:[A-Za-z0-9_-]+|"[^"]*"|'[^']*')(?:\s*\.\s*(?:[A-Za-z0-9_-]+|"[^"]*"|'[^']*'))*)\s*="""
+)
+_INLINE_KEY = re.compile(r"""[{,]\s*([A-Za-z0-9_-]+|"[^"]*"|'[^']*')\s*=""")
+
+
+def _split_key(text: str) -> tuple[str, ...]:
+    parts = re.findall(r"""[A-Za-z0-9_-]+|"[^"]*"|'[^']*'""", text)
+    return tuple(p.strip("\"'") for p in parts)
+
+
+def key_lines(text: str) -> dict[tuple, int]:
+    """Line numbers (from 1) of tables and keys, by path: ("scenario", 0, "n") -> 12.
+
+    tomllib keeps no positions, so this scans the text: enough of TOML for headers,
+    dotted keys and inline tables, which is what experiment files use. A multi-line
+    string that looks like a key may confuse it; then an error names a nearby line.
+    """
+    lines: dict[tuple, int] = {}
+    counts: dict[tuple, int] = {}
+    current: tuple = ()
+
+    def resolve(parts: tuple[str, ...]) -> tuple:
+        path: tuple = ()
+        for part in parts:
+            path += (part,)
+            if path in counts:
+                path += (counts[path] - 1,)
+        return path
+
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = raw.split("#", 1)[0] if '"' not in raw and "'" not in raw else raw
+        header = _HEADER.match(line)
+        if header:
+            parts = _split_key(header.group(2))
+            if header.group(1) == "[[":
+                base = resolve(parts[:-1]) + (parts[-1],)
+                counts[base] = counts.get(base, 0) + 1
+                current = base + (counts[base] - 1,)
+            else:
+                current = resolve(parts)
+            lines.setdefault(current, number)
+            continue
+        key = _KEY.match(line)
+        if key:
+            path = current + _split_key(key.group(1))
+            lines.setdefault(path, number)
+            rest = line[key.end() :]
+            if rest.lstrip().startswith("{"):
+                for inner in _INLINE_KEY.finditer(rest):
+                    lines.setdefault(path + (inner.group(1).strip("\"'"),), number)
+    return lines
