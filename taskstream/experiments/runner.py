@@ -19,6 +19,7 @@ import json
 import multiprocessing
 import os
 import platform
+import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -208,7 +209,12 @@ def _run_here(tasks: list[TrialTask]) -> Iterator[Outcome]:
 
 def _run_pool(tasks: list[TrialTask], jobs: int) -> Iterator[Outcome]:
     context = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context)
+    pool = cf.ProcessPoolExecutor(
+        max_workers=min(jobs, len(tasks)),
+        mp_context=context,
+        initializer=_watch_parent,
+        initargs=(os.getpid(),),
+    )
     try:
         futures = {pool.submit(run_trial, task): task for task in tasks}
         for future in cf.as_completed(futures):
@@ -219,6 +225,18 @@ def _run_pool(tasks: list[TrialTask], jobs: int) -> Iterator[Outcome]:
                 yield task, None, _describe(err)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _watch_parent(parent: int) -> None:
+    """In a pool worker: exit once the main process is gone (killed, say), rather than
+    run on as an orphan."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="watch-parent").start()
 
 
 def _run_ray(tasks: list[TrialTask], jobs: int | None, address: str | None) -> Iterator[Outcome]:

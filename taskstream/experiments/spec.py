@@ -286,7 +286,8 @@ class _Checker:
                     allocator.name, ConveyorModel(scenario.config), seed=0, **allocator.options_dict
                 )
             except ValueError as err:
-                self.fail(self.option_path(path, allocator, str(err)), str(err))
+                message = str(err).removeprefix("allocator: ")
+                self.fail(self.option_path(path, allocator, message), message)
             except Exception as err:  # an allocator's own failure, still one line
                 self.fail(path + ("name",), f"building it failed: {type(err).__name__}: {err}")
 
