@@ -158,22 +158,25 @@ def paper_table_blocks(cells: list[Cell]) -> list[Block]:
         )
     )
     for table in PAPER_TABLES:
+        published = {m for key in table.rows for m in PAPER_RESULTS.get(key, {})}
         header = ["allocator", "n", "scenario", "trials"]
         for metric in table.metrics:
             name = METRIC_FORMAT[metric][0]
-            header += [f"{name} (ours)", f"{name} (paper)"]
+            header += [f"{name} (ours)"] + ([f"{name} (paper)"] if metric in published else [])
         rows, notes = [], []
         for key in table.rows:
             matches = [c for c in cells if c.paper == key[0] and c.n == key[1]]
             if not matches:
-                rows.append(
-                    [PAPER_ALLOCATORS[key[0]], str(key[1]), "not run", "0"]
-                    + [x for m in table.metrics for x in ("—", _paper_fmt(key, m))]
-                )
+                row = [PAPER_ALLOCATORS[key[0]], str(key[1]), "not run", "0"]
+                for metric in table.metrics:
+                    row += ["—"] + ([_paper_fmt(key, metric)] if metric in published else [])
+                rows.append(row)
             for cell in matches:
                 row = [cell.allocator, str(cell.n), cell.scenario, str(len(cell.rows))]
                 for metric in table.metrics:
-                    row += [_fmt(cell.interval(metric), metric), _paper_fmt(key, metric)]
+                    row.append(_fmt(cell.interval(metric), metric))
+                    if metric in published:
+                        row.append(_paper_fmt(key, metric))
                 rows.append(row)
                 differs = _differences_from_paper(cell)
                 if differs:
@@ -378,7 +381,7 @@ def write_report(rows: list[dict], out_dir: str | Path, *, title: str | None = N
         Block(
             "p",
             f"{len(rows)} trials in {len(cells)} (scenario, allocator) cells; taskstream "
-            f"{', '.join(versions)}; {sum(r['wall_seconds'] or 0 for r in rows):.0f} s of "
+            f"{', '.join(versions)}; {sum(r['wall_seconds'] or 0 for r in rows):.1f} s of "
             "trial wall time in all.",
         ),
     ]
