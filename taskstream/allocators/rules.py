@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit
 
 from ..conveyor.config import P_LR_BIAS, P_N
+from ..conveyor.kernel import can_pickup, can_putdown
 from ..conveyor.layout import (
     BELT,
     HUMAN_HAS_BOX,
@@ -26,19 +27,19 @@ RANDOM_CELL = -1
 NO_TARGET = -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _chores(pos, has_box, belt, n):
     """pickup / putdown / goto_drop by SPEC.md's shared rules, or -1 if none applies."""
-    if pos < n and has_box == 0 and (belt >> pos) & 1 == 1:
+    if can_pickup(pos, has_box, belt, n):
         return n  # pickup
-    if pos == n and has_box == 1:
+    if can_putdown(pos, has_box, n):
         return n + 2  # putdown
     if has_box == 1:
         return n + 1  # goto_drop
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def heuristic_choice(s, p, rest_threshold):
     """Algorithm 1: the human rests when tired, else works the next-step cell nearest its
     lr_bias; the robot takes the lowest next-step cell the human is not sent to."""
@@ -69,7 +70,7 @@ def heuristic_choice(s, p, rest_threshold):
     return robot, human
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def greedy_choice(s, p):
     """The paper's greedy: chase the box that leaves soonest, at its current cell; blind to
     the human's tiredness and bias and to the belt's motion; the human never rests."""
@@ -93,7 +94,7 @@ def greedy_choice(s, p):
     return robot, human
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def resolve_random_cell(robot, n, rng):
     if robot == RANDOM_CELL:
         return rng.integers(0, n)

@@ -1,0 +1,159 @@
+"""taskstream's benchmarks: they print figures and assert nothing.
+
+    python benchmarks/run.py            # everything (about an hour on 2 cores with --jobs 2)
+    python benchmarks/run.py --quick    # a few minutes: fewer trials and budgets
+
+Sections: simulator steps per second (compiled kernel and the friendly API),
+MCTS iterations per second (n = 5, 9, 13; random and heuristic rollouts), and the
+mean total reward reached at fixed time budgets per decision (n = 5, SPEC.md's
+arrival sequence). Compare figures as ratios within one run; the machine is noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+from numba import njit
+
+import taskstream as ts
+from taskstream.conveyor import kernel
+from taskstream.episode import run_episode
+
+
+@njit(cache=True)
+def _random_steps(s, p, n_actions, steps, rng):
+    for _ in range(steps):
+        kernel.sample_step(s, s, rng.integers(0, n_actions), rng.integers(0, n_actions), p, rng, -1)
+    return s[7]
+
+
+def simulator(seconds: float) -> None:
+    print("## Simulator steps per second (random joint actions, n = 5)")
+    model = ts.ConveyorModel()
+    p, rng = model.params, np.random.default_rng(0)
+    s = model.encode(model.initial_state())
+    _random_steps(s.copy(), p, model.n_actions, 10, rng)
+    steps, tic = 0, time.perf_counter()
+    while time.perf_counter() - tic < seconds:
+        _random_steps(s.copy(), p, model.n_actions, 100_000, rng)
+        steps += 100_000
+    compiled = steps / (time.perf_counter() - tic)
+    state, steps, tic = model.initial_state(), 0, time.perf_counter()
+    while time.perf_counter() - tic < seconds:
+        state, _, _ = model.step(state, steps % 9, (steps * 7) % 9, rng)
+        steps += 1
+    friendly = steps / (time.perf_counter() - tic)
+    print(f"compiled kernel (sample_step)    {compiled:>14,.0f} steps/s")
+    print(f"friendly API (ConveyorModel.step){friendly:>14,.0f} steps/s")
+    print(f"ratio                            {compiled / friendly:>14.0f} x")
+    print()
+
+
+def _mid_episode_state(model: ts.ConveyorModel):
+    """A state from step 10 of a heuristic trial: a realistic, non-trivial root."""
+    record = run_episode(
+        model, ts.make_allocator("heuristic", model), "paper", seed=0, horizon=10, trace=True
+    )
+    return record.trace[-1].next_state
+
+
+def search_speed(iterations: int, repeats: int) -> None:
+    print(
+        f"## MCTS iterations per second (one core, {iterations:,} iterations a search, "
+        f"median of {repeats}, from a mid-episode state)"
+    )
+    print(f"{'n':>3} {'rollout':>10} {'iterations/s':>14} {'tree nodes':>11}")
+    for n in (5, 9, 13):
+        model = ts.ConveyorModel(ts.ConveyorConfig(n=n))
+        state = _mid_episode_state(model)
+        for rollout in ("random", "heuristic"):
+            allocator = ts.make_allocator(
+                "mcts", model, seed=0, rollout=rollout, iterations=iterations
+            )
+            allocator.act(state)  # compile / load from cache
+            rates = []
+            for _ in range(repeats):
+                tic = time.perf_counter()
+                allocator.act(state)
+                rates.append(iterations / (time.perf_counter() - tic))
+            print(
+                f"{n:>3} {rollout:>10} {statistics.median(rates):>14,.0f} "
+                f"{allocator.last.nodes:>11,}"
+            )
+    print()
+
+
+def _trial(args):
+    budget, rollout, seed = args
+    model = ts.ConveyorModel()
+    allocator = ts.make_allocator("mcts", model, rollout=rollout, time_limit=budget)
+    record = run_episode(model, allocator, "paper", seed=seed)
+    return record.total_reward, record.packed
+
+
+def quality(budgets: list[float], trials: int, jobs: int) -> None:
+    print(
+        f"## Mean total reward at a time budget per decision (n = 5, paper sequence, "
+        f"{trials} trials, {jobs} process(es), 95% t-interval)"
+    )
+    print(f"{'budget s':>9} {'rollout':>10} {'total reward':>18} {'packed':>14}")
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        list(pool.map(_trial, [(0.001, "heuristic", 0)] * jobs))  # warm the workers
+        for budget in budgets:
+            for rollout in ("random", "heuristic"):
+                rows = list(pool.map(_trial, [(budget, rollout, i) for i in range(trials)]))
+                reward = np.array([r for r, _ in rows])
+                packed = np.array([k for _, k in rows])
+                print(f"{budget:>9} {rollout:>10} {_interval(reward):>18} {_interval(packed):>14}")
+    print()
+
+
+def _interval(x: np.ndarray) -> str:
+    from math import sqrt
+
+    half = _t975(len(x) - 1) * x.std(ddof=1) / sqrt(len(x)) if len(x) > 1 else float("nan")
+    return f"{x.mean():.2f} ± {half:.2f}"
+
+
+def _t975(dof: int) -> float:
+    """Student t 97.5% quantile (scipy when present, else a close series expansion)."""
+    try:
+        from scipy.stats import t
+
+        return float(t.ppf(0.975, dof))
+    except ImportError:
+        z = 1.959964
+        return z + (z**3 + z) / (4 * dof) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * dof**2)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="fewer trials and budgets")
+    parser.add_argument("--jobs", type=int, default=1, help="processes for the quality runs")
+    parser.add_argument("--only", choices=("simulator", "search", "quality"), default=None)
+    args = parser.parse_args(argv)
+    print(
+        f"# taskstream {ts.__version__} benchmarks — {platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"{time.strftime('%Y-%m-%d %H:%M')}"
+    )
+    print()
+    if args.only in (None, "simulator"):
+        simulator(seconds=1.0 if args.quick else 3.0)
+    if args.only in (None, "search"):
+        search_speed(iterations=20_000, repeats=3 if args.quick else 7)
+    if args.only in (None, "quality"):
+        budgets = [0.01, 0.1] if args.quick else [0.01, 0.03, 0.1, 0.3, 1.0]
+        quality(budgets, trials=10 if args.quick else 50, jobs=args.jobs)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
