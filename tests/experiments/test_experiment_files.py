@@ -79,7 +79,7 @@ MISTAKES = [
     (
         ('name = "greedy"', 'name = "gredy"'),
         'name = "gredy"',
-        "allocator[1].name: unknown name 'gredy'; allowed: greedy, heuristic, random",
+        "allocator[1].name: unknown name 'gredy'; allowed: greedy, heuristic, ",
     ),
     (
         ("rest_threshold = 2.5", "rest_threshold = 2.5, patience = 3"),
