@@ -8,10 +8,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import episode, optimal
+from . import episode, experiment, optimal
 from .common import CliError
 
-COMMANDS = (episode, optimal)
+COMMANDS = (episode, experiment, optimal)
 
 
 class OneLineParser(argparse.ArgumentParser):
