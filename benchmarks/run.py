@@ -1,6 +1,6 @@
 """taskstream's benchmarks: they print figures and assert nothing.
 
-    python benchmarks/run.py            # everything (about an hour on 2 cores with --jobs 2)
+    python benchmarks/run.py --jobs 2   # everything: about 45 minutes on 2 cores
     python benchmarks/run.py --quick    # a few minutes: fewer trials and budgets
 
 Sections: simulator steps per second (compiled kernel and the friendly API),
@@ -90,28 +90,48 @@ def search_speed(iterations: int, repeats: int) -> None:
     print()
 
 
+#: The MCTS variants of the quality table: SPEC.md's search with either rollout, and
+#: taskstream's tuned one (progressive widening and a smaller exploration constant).
+VARIANTS = {
+    "random": {"rollout": "random"},
+    "heuristic": {"rollout": "heuristic"},
+    "heuristic+pw": {"rollout": "heuristic", "widening": 0.5, "exploration": 3.0},
+}
+
+
 def _trial(args):
-    budget, rollout, seed = args
+    budget, variant, seed = args
     model = ts.ConveyorModel()
-    allocator = ts.make_allocator("mcts", model, rollout=rollout, time_limit=budget)
+    allocator = ts.make_allocator("mcts", model, time_limit=budget, **VARIANTS[variant])
     record = run_episode(model, allocator, "paper", seed=seed)
-    return record.total_reward, record.packed
+    return record.total_reward, record.packed, allocator.iterations_done / allocator.decisions
 
 
-def quality(budgets: list[float], trials: int, jobs: int) -> None:
+def quality(budgets: list[float], trials: int, jobs: int, tuned_up_to: float) -> None:
     print(
         f"## Mean total reward at a time budget per decision (n = 5, paper sequence, "
-        f"{trials} trials, {jobs} process(es), 95% t-interval)"
+        f"{trials} trials, {jobs} process(es) of one core each, 95% t-interval)"
     )
-    print(f"{'budget s':>9} {'rollout':>10} {'total reward':>18} {'packed':>14}")
+    print("heuristic+pw: widening 0.5, exploration 3 (taskstream's tuning, not the paper's)")
+    print(
+        f"{'budget s':>9} {'variant':>13} {'total reward':>16} {'packed':>13} "
+        f"{'iterations/decision':>20}"
+    )
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         list(pool.map(_trial, [(0.001, "heuristic", 0)] * jobs))  # warm the workers
         for budget in budgets:
-            for rollout in ("random", "heuristic"):
-                rows = list(pool.map(_trial, [(budget, rollout, i) for i in range(trials)]))
-                reward = np.array([r for r, _ in rows])
-                packed = np.array([k for _, k in rows])
-                print(f"{budget:>9} {rollout:>10} {_interval(reward):>18} {_interval(packed):>14}")
+            for variant in VARIANTS:
+                if variant == "heuristic+pw" and budget > tuned_up_to:
+                    continue
+                rows = list(pool.map(_trial, [(budget, variant, i) for i in range(trials)]))
+                reward = np.array([r for r, _, _ in rows])
+                packed = np.array([k for _, k, _ in rows])
+                iterations = np.mean([i for _, _, i in rows])
+                print(
+                    f"{budget:>9} {variant:>13} {_interval(reward):>16} "
+                    f"{_interval(packed):>13} {iterations:>20,.0f}",
+                    flush=True,
+                )
     print()
 
 
@@ -151,7 +171,12 @@ def main(argv: list[str] | None = None) -> int:
         search_speed(iterations=20_000, repeats=3 if args.quick else 7)
     if args.only in (None, "quality"):
         budgets = [0.01, 0.1] if args.quick else [0.01, 0.03, 0.1, 0.3, 1.0]
-        quality(budgets, trials=10 if args.quick else 50, jobs=args.jobs)
+        quality(
+            budgets,
+            trials=10 if args.quick else 50,
+            jobs=args.jobs,
+            tuned_up_to=0.1 if args.quick else 0.3,
+        )
     return 0
 
 

@@ -146,6 +146,13 @@ class MctsAllocator(Allocator):
         budget = f"iterations={s.iterations}" if s.iterations else f"time_limit={s.time_limit}"
         return f"MctsAllocator(n={self.model.n}, rollout={s.rollout!r}, {budget})"
 
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self.decisions = 0
+        """Decisions since the last reset."""
+        self.iterations_done = 0
+        """Search iterations summed over those decisions."""
+
     def act(self, state: ConveyorState) -> tuple[int, int]:
         root = self.model.encode(state)
         return self.search(root)
@@ -179,6 +186,8 @@ class MctsAllocator(Allocator):
                 chunk = int(max(16, min(rate * left, rate * 0.005)))
         joint = int(best_root_action(tree.nodes, tree.edges, tree.edge_value))
         self.last = self._stats(done, time.perf_counter() - start)
+        self.decisions += 1
+        self.iterations_done += done
         return joint // k, joint % k
 
     def _run(self, order: np.ndarray, iterations: int) -> None:
