@@ -3,7 +3,13 @@
 from .base import Allocator, AllocatorLike
 from .heuristic import GreedyAllocator, HeuristicAllocator
 from .mcts import MctsAllocator
-from .registry import allocator_options, make_allocator, register, registered_names
+from .registry import (
+    allocator_option_help,
+    allocator_options,
+    make_allocator,
+    register,
+    registered_names,
+)
 from .uniform import RandomAllocator
 
 register("random", RandomAllocator)
@@ -28,6 +34,7 @@ __all__ = [
     "HeuristicAllocator",
     "MctsAllocator",
     "RandomAllocator",
+    "allocator_option_help",
     "allocator_options",
     "make_allocator",
     "register",

@@ -19,6 +19,7 @@ class HeuristicAllocator(_RuleAllocator):
     then the next-step cell of a box, the human's nearest its lr_bias."""
 
     name = "heuristic"
+    OPTION_HELP = {"rest_threshold": "the human rests at this tiredness or more"}
 
     def __init__(
         self, model: ConveyorModel, seed: int | None = None, *, rest_threshold: float = 3.0

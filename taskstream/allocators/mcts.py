@@ -106,6 +106,20 @@ class MctsAllocator(Allocator):
     """UCB1 tree search over the (n + 4)^2 joint actions (SPEC.md, "MCTS")."""
 
     name = "mcts"
+    OPTION_HELP = {
+        "rollout": "leaf values from 'random' or 'heuristic' (Algorithm 1) rollouts",
+        "iterations": "budget per decision in iterations (reproducible); 1000 when neither "
+        "budget is given",
+        "time_limit": "budget per decision in seconds (instead of iterations)",
+        "exploration": "UCB1's exploration constant c",
+        "max_depth": "deepest tree node, in steps below the root",
+        "discount": "discount of rewards along the tree and the rollouts",
+        "rollout_depth": "steps of one rollout",
+        "rest_threshold": "heuristic rollouts rest the human at this tiredness",
+        "expand_first": "a node's first new action: 'rollout' (the rollout policy's) or 'random'",
+        "widening": "progressive widening exponent: a node visited N times has "
+        "ceil((N+1)^w) actions; 0 = plain UCB1, every action tried",
+    }
 
     def __init__(
         self,

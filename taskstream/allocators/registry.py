@@ -54,6 +54,11 @@ def allocator_options(name: str) -> dict[str, object]:
     }
 
 
+def allocator_option_help(name: str) -> dict[str, str]:
+    """One line of help per option, from the class's `OPTION_HELP` mapping if it has one."""
+    return dict(getattr(_resolve(name), "OPTION_HELP", {}))
+
+
 def make_allocator(name: str, model: ConveyorModel, seed: int | None = None, **options):
     """Build allocator `name` for `model`; an unknown option is a ValueError naming it."""
     factory = _resolve(name)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from ..allocators import allocator_options, make_allocator
+from ..allocators import allocator_option_help, allocator_options, make_allocator
 from ..conveyor import ConveyorConfig, ConveyorModel
 
 
@@ -106,6 +106,7 @@ def add_allocator_flags(parser: argparse.ArgumentParser, allocator: str | None) 
     except ValueError:
         return  # reported when the allocator is built
     group = parser.add_argument_group(f"options of allocator {allocator!r}")
+    helps = allocator_option_help(allocator)
     for name, default in options.items():
         group.add_argument(
             _flag(name),
@@ -113,7 +114,7 @@ def add_allocator_flags(parser: argparse.ArgumentParser, allocator: str | None) 
             type=_option_parser(name, default),
             default=None,
             metavar="VALUE",
-            help=f"(default {default})",
+            help=f"{helps.get(name, '')} (default {default})".strip(),
         )
 
 
@@ -126,6 +127,9 @@ def allocator_from_args(args: argparse.Namespace, model: ConveyorModel, seed: in
     try:
         return make_allocator(args.allocator, model, seed=seed, **options)
     except ValueError as err:
+        name, _, reason = str(err).partition(": ")
+        if name in options:
+            raise CliError(f"{_flag(name)}: {reason}") from None
         raise CliError(str(err)) from None
 
 

@@ -1,0 +1,136 @@
+"""`taskstream run`: many trials of one allocator in one scenario, and their table.
+
+It is a one-cell experiment: the trials go through the experiments runner (process
+pool or Ray, progress bar) into the results database as they finish, so running
+the same command again resumes, and a longer --trials extends what is there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+from pathlib import Path
+
+from ..allocators import registered_names
+from ..conveyor import ConveyorModel
+from ..experiments import ResultsMismatchError, ResultStore, run_experiment
+from ..experiments.report import cells_of
+from ..experiments.runner import BACKENDS
+from ..experiments.spec import AllocatorSpec, ExperimentSpec, ScenarioSpec
+from .common import (
+    CliError,
+    add_allocator_flags,
+    add_scenario_flags,
+    allocator_from_args,
+    int_arg,
+    pre_parse_allocator,
+    scenario_from_args,
+)
+
+#: (row key, column title) of the printed table, SPEC.md's metrics of a trial.
+METRICS = (
+    ("total_reward", "total reward"),
+    ("packed", "packed"),
+    ("missed", "missed"),
+    ("human_rests", "human rests"),
+    ("robot_rests", "robot rests"),
+    ("rests", "rests (both)"),
+    ("collisions", "collisions"),
+    ("human_failures", "human failures"),
+)
+
+
+def add_parser(commands, argv: list[str]) -> None:
+    parser = commands.add_parser(
+        "run",
+        help="run trials of one allocator and print mean ± 95%% intervals",
+        description="Run --trials trials of one allocator in one scenario over a process "
+        "pool and print each metric's mean with its 95%% Student-t interval. Trials are "
+        "stored as they finish (--results); the same command again resumes.",
+    )
+    parser.add_argument(
+        "--allocator",
+        default="mcts",
+        help=f"one of {', '.join(registered_names())}, or 'package.module:Class' "
+        "(default mcts); with it given, --help lists its options",
+    )
+    parser.add_argument("--trials", type=int_arg, default=50, help="trials (default 50)")
+    parser.add_argument(
+        "--seed", type=int_arg, default=0, help="base seed of the trials (default 0)"
+    )
+    parser.add_argument(
+        "--jobs", type=int_arg, default=None, help="trials at once (default: every core)"
+    )
+    parser.add_argument(
+        "--backend", choices=BACKENDS, default="local", help="local pool or ray (default local)"
+    )
+    parser.add_argument(
+        "--results",
+        default="results/run.sqlite",
+        metavar="PATH",
+        help="SQLite database the trials go to (default results/run.sqlite)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_scenario_flags(parser)
+    add_allocator_flags(parser, pre_parse_allocator(argv) or "mcts")
+    parser.set_defaults(handler=run)
+
+
+def build_spec(args: argparse.Namespace) -> ExperimentSpec:
+    """The one-cell experiment the flags describe; its name encodes every setting."""
+    if args.trials < 1:
+        raise CliError(f"--trials: got {args.trials}; allowed: an integer >= 1")
+    config = scenario_from_args(args)
+    allocator = allocator_from_args(args, ConveyorModel(config), args.seed)  # checks options
+    options = tuple(
+        sorted(
+            (key[len("option_") :], value)
+            for key, value in vars(args).items()
+            if key.startswith("option_") and value is not None
+        )
+    )
+    settings = json.dumps(
+        [args.allocator, options, config.to_dict(), args.arrivals, args.seed], sort_keys=True
+    )
+    digest = hashlib.sha256(settings.encode()).hexdigest()[:10]
+    label = getattr(allocator, "name", args.allocator)
+    return ExperimentSpec(
+        name=f"run-{args.allocator.replace(':', '.')}-n{config.n}-{digest}",
+        seed=args.seed,
+        trials=args.trials,
+        allocators=(AllocatorSpec(label=label, name=args.allocator, options=options),),
+        scenarios=(
+            ScenarioSpec(name="scenario", config=config, arrivals=args.arrivals,
+                         allocators=(label,)),
+        ),
+        description=settings,
+    )  # fmt: skip
+
+
+def run(args: argparse.Namespace) -> int:
+    spec = build_spec(args)
+    try:
+        summary = run_experiment(
+            spec, args.results, jobs=args.jobs, backend=args.backend, progress=not args.quiet
+        )
+    except (ValueError, ResultsMismatchError) as err:
+        raise CliError(str(err)) from None
+    with ResultStore(args.results) as store:
+        rows = [r for r in store.rows(spec.name) if r["trial"] < spec.trials]
+    (cell,) = cells_of(rows)
+    options = ", ".join(f"{k}={v}" for k, v in spec.allocators[0].options) or "defaults"
+    print(
+        f"{spec.allocators[0].label} ({options}), n = {spec.scenarios[0].config.n}, "
+        f"arrivals {args.arrivals}, {len(rows)} trials, seed {args.seed}"
+    )
+    width = max(len(title) for _, title in METRICS)
+    for key, title in METRICS:
+        print(f"  {title:<{width}}  {cell.interval(key).format(2)}")
+    print(
+        f"  {'s / decision':<{width}}  {cell.interval('decision_seconds').format(4)}"
+        f"    (results: {Path(args.results)}, experiment {spec.name})"
+    )
+    if summary.failed:
+        raise CliError(f"{len(summary.failed)} trial(s) failed; run the command again to retry")
+    return 0
