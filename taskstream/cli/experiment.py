@@ -145,10 +145,14 @@ def report_command(args: argparse.Namespace) -> int:
 
     with _open(args.results) as store:
         rows = _rows(store, args.experiment, one=True)
+        exact = {
+            scenario: entry["exact_values"]
+            for scenario, entry in store.exact(rows[0]["experiment"]).items()
+        } if rows else {}  # fmt: skip
     if not rows:
         raise CliError(f"RESULTS: {args.results} holds no trials")
     out = Path(args.out) if args.out else _beside(args.results, "-report")
-    files = write_report(rows, out)
+    files = write_report(rows, out, exact=exact)
     print(f"report: {files.html} (and {files.markdown.name}, {len(files.figures)} figures)")
     return 0
 

@@ -366,8 +366,89 @@ class ReportFiles:
     figures: tuple[Path, ...]
 
 
-def write_report(rows: list[dict], out_dir: str | Path, *, title: str | None = None) -> ReportFiles:
-    """Write report.md, report.html and the figures of one experiment's rows."""
+def exact_blocks(cells: list[Cell], exact: dict[str, dict]) -> list[Block]:
+    """Each allocator's optimality gap, and exact expectations beside sampled means, for the
+    scenarios whose exact values were computed (`exact = true`)."""
+    scenarios = [s for s in dict.fromkeys(c.scenario for c in cells) if s in exact]
+    if not scenarios:
+        return []
+    blocks = [
+        Block("h2", "Exact values and optimality gaps"),
+        Block(
+            "p",
+            "By dynamic programming over every reachable state (taskstream.exact): V* is the "
+            "best expected total reward an allocator knowing only that boxes arrive "
+            "Bernoulli(p) can reach; the clairvoyant bound is the best knowing the fixed "
+            "arrival sequence in advance, which no online allocator beats. Gap: the optimum "
+            "minus our mean. 'exact' is the allocator's exact expectation, where it has one.",
+        ),
+    ]
+    for scenario in scenarios:
+        values = exact[scenario]
+        members = [c for c in cells if c.scenario == scenario]
+        optimum = values["optimum"]["total_reward"]
+        kind = "clairvoyant bound" if values["optimum_kind"] == "clairvoyant" else "V*"
+        header = [
+            "allocator",
+            "total reward (ours)",
+            "total reward (exact)",
+            "packed (ours)",
+            "packed (exact)",
+            f"gap below the {kind}",
+        ]
+        rows = []
+        for cell in members:
+            reward = cell.interval("total_reward")
+            first = cell.rows[0]
+            same = first["allocator_options"] in ("{}", None)
+            known = values["allocators"].get(first["allocator_name"]) if same else None
+            rows.append(
+                [
+                    cell.allocator,
+                    _fmt(reward, "total_reward"),
+                    f"{known['total_reward']:.2f}" if known else "—",
+                    _fmt(cell.interval("packed"), "packed"),
+                    f"{known['packed']:.2f}" if known else "—",
+                    f"{optimum - reward.mean:.2f}",
+                ]
+            )
+        policy = values["allocators"]["optimal"]
+        rows.append(
+            [
+                "V* policy (exact)",
+                "—",
+                f"{policy['total_reward']:.2f}",
+                "—",
+                f"{policy['packed']:.2f}",
+                f"{optimum - policy['total_reward']:.2f}",
+            ]
+        )
+        for name, pair in (
+            ("V*, Bernoulli arrivals", values["v_star"]),
+            ("clairvoyant bound", values["clairvoyant"]),
+        ):
+            if pair is not None:
+                rows.append(
+                    [name, "—", f"{pair['total_reward']:.2f}", "—", f"{pair['packed']:.2f}", "—"]
+                )
+        blocks.append(
+            Block("h3", f"Scenario {scenario} (n = {members[0].n}, {values['arrivals']})")
+        )
+        blocks.append(_table(header, rows))
+    return blocks
+
+
+def write_report(
+    rows: list[dict],
+    out_dir: str | Path,
+    *,
+    title: str | None = None,
+    exact: dict[str, dict] | None = None,
+) -> ReportFiles:
+    """Write report.md, report.html and the figures of one experiment's rows.
+
+    `exact`: scenario -> `taskstream.exact.exact_values` dict, for the optimality gaps.
+    """
     if not rows:
         raise ValueError("report: no trials to report; run the experiment first")
     out = Path(out_dir)
@@ -386,6 +467,7 @@ def write_report(rows: list[dict], out_dir: str | Path, *, title: str | None = N
         ),
     ]
     blocks += paper_table_blocks(cells)
+    blocks += exact_blocks(cells, exact or {})
     blocks += summary_blocks(cells)
     blocks += paired_blocks(cells)
 

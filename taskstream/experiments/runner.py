@@ -166,6 +166,7 @@ def run_experiment(
         failed: list[tuple[TrialTask, str]] = []
         finished = 0
         bar = _progress(len(todo), planned - len(todo), spec.name, progress)
+        exact = _ExactJobs(spec, store, bar, background=jobs != 1)
         stream = _run_here([])
         try:
             if backend == "ray":
@@ -184,8 +185,11 @@ def run_experiment(
                         f"{error}"
                     )
                 bar.update(1)
+                exact.collect(wait=False)
+            exact.collect(wait=True)
         finally:
             stream.close()  # stops the workers when the run is interrupted
+            exact.close()
             bar.close()
     return RunSummary(
         planned, planned - len(todo), finished, tuple(failed), time.perf_counter() - tic
@@ -193,6 +197,74 @@ def run_experiment(
 
 
 Outcome = tuple[TrialTask, dict | None, str | None]
+
+
+def exact_job(config: ConveyorConfig, arrivals: str) -> tuple[dict, float]:
+    """A scenario's exact values (`taskstream.exact.exact_values`) and the seconds taken."""
+    from ..exact import exact_values
+
+    tic = time.perf_counter()
+    return exact_values(config, arrivals), time.perf_counter() - tic
+
+
+class _ExactJobs:
+    """The exact solutions a run owes (scenarios with `exact = true` not yet stored).
+
+    In the background they run in a process of their own beside the trials, and each is
+    stored as it finishes; with `background=False` they run here when collected.
+    """
+
+    def __init__(self, spec: ExperimentSpec, store: ResultStore, bar, background: bool) -> None:
+        self.spec, self.store, self.bar = spec, store, bar
+        stored = store.exact(spec.name)
+        self.todo = [
+            s
+            for s in spec.scenarios
+            if s.exact
+            and (s.name not in stored or stored[s.name]["scenario_config"] != s.config_json()
+                 or stored[s.name]["arrivals"] != s.arrivals)
+        ]  # fmt: skip
+        self.pool = None
+        self.futures: dict = {}
+        if background and self.todo:
+            context = multiprocessing.get_context("spawn")
+            self.pool = cf.ProcessPoolExecutor(
+                max_workers=1, mp_context=context, initializer=_watch_parent,
+                initargs=(os.getpid(),),
+            )  # fmt: skip
+            for scenario in self.todo:
+                future = self.pool.submit(exact_job, scenario.config, scenario.arrivals)
+                self.futures[future] = scenario
+            names = ", ".join(s.name for s in self.todo)
+            self.bar.write(f"exact values of {names}: computing beside the trials")
+
+    def collect(self, wait: bool) -> None:
+        if self.pool is None:
+            if wait:
+                for scenario in self.todo:
+                    self.bar.write(f"exact values of {scenario.name}: computing")
+                    self._store(scenario, *exact_job(scenario.config, scenario.arrivals))
+                self.todo = []
+            return
+        for future in [f for f in self.futures if wait or f.done()]:
+            scenario = self.futures.pop(future)
+            try:
+                values, seconds = future.result()
+            except Exception as err:
+                self.bar.write(f"exact values of {scenario.name} failed: {_describe(err)}")
+                continue
+            self._store(scenario, values, seconds)
+
+    def _store(self, scenario, values: dict, seconds: float) -> None:
+        self.store.add_exact(
+            self.spec.name, scenario.name, scenario.config_json(), scenario.arrivals, values,
+            seconds,
+        )  # fmt: skip
+        self.bar.write(f"exact values of {scenario.name}: stored ({seconds:.0f} s)")
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _describe(err: BaseException) -> str:

@@ -15,6 +15,7 @@
     name = "n5"             # unique; keys the trials' seeds
     arrivals = "paper"      # "paper", "bernoulli" or a 0/1 string
     allocators = ["..."]    # optional: labels to run here (default: every allocator)
+    exact = true            # optional: also the optimum and exact values (small n only)
     n = 5                   # any other key is a ConveyorConfig field
 
 Everything is checked at load, allocators and scenarios by building them, and a
@@ -36,7 +37,7 @@ from .reference import PAPER_ALLOCATORS
 
 EXPERIMENT_KEYS = ("name", "seed", "trials", "description")
 ALLOCATOR_KEYS = ("label", "name", "options", "paper")
-SCENARIO_KEYS = ("name", "arrivals", "allocators")
+SCENARIO_KEYS = ("name", "arrivals", "allocators", "exact")
 TOP_KEYS = ("experiment", "allocator", "scenario")
 _NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -74,6 +75,8 @@ class ScenarioSpec:
     """"paper", "bernoulli" or a 0/1 string."""
     allocators: tuple[str, ...]
     """Labels of the allocators run in this scenario, in the file's order."""
+    exact: bool = False
+    """Also compute the exact optimum and exact values by dynamic programming."""
 
     def config_json(self) -> str:
         return json.dumps(self.config.to_dict(), sort_keys=True)
@@ -258,8 +261,21 @@ class _Checker:
                         + ", ".join(repr(x) for x in labels),
                     )
             ordered = tuple(x for x in labels if x in chosen)
-            specs.append(ScenarioSpec(name, config, arrivals, ordered))
+            exact = table.get("exact", False)
+            if not isinstance(exact, bool):
+                self.fail(path + ("exact",), f"got {exact!r}; allowed: true or false")
+            if exact:
+                self.exact_fits(config, path)
+            specs.append(ScenarioSpec(name, config, arrivals, ordered, exact))
         return tuple(specs)
+
+    def exact_fits(self, config: ConveyorConfig, path: tuple) -> None:
+        from ..exact import check_size
+
+        try:
+            check_size(config)
+        except ValueError as err:
+            self.fail(path + ("exact",), f"the exact solution does not fit: {err}")
 
     def arrivals(self, value, config: ConveyorConfig, path: tuple) -> str:
         if isinstance(value, list) and all(isinstance(b, int) for b in value):

@@ -87,6 +87,11 @@ class ResultStore:
         for name, kind in COLUMNS.items():  # a database made by an older version
             if name not in present:
                 self.db.execute(f"ALTER TABLE trials ADD COLUMN {name} {kind.split()[0]}")
+        self.db.execute(
+            "CREATE TABLE IF NOT EXISTS exact (experiment TEXT NOT NULL, scenario TEXT NOT NULL, "
+            "scenario_config TEXT NOT NULL, arrivals TEXT NOT NULL, exact_values TEXT NOT NULL, "
+            "seconds REAL, PRIMARY KEY (experiment, scenario))"
+        )
         self.db.commit()
 
     def __enter__(self) -> ResultStore:
@@ -135,6 +140,38 @@ class ResultStore:
         return [
             dict(r) for r in self.db.execute(f"SELECT * FROM trials {where} ORDER BY {order}", args)
         ]
+
+    def add_exact(
+        self,
+        experiment: str,
+        scenario: str,
+        config_json: str,
+        arrivals: str,
+        values: dict,
+        seconds: float,
+    ) -> None:
+        """Store a scenario's exact values (`taskstream.exact.exact_values`), replacing any."""
+        self.db.execute(
+            "INSERT OR REPLACE INTO exact VALUES (?, ?, ?, ?, ?, ?)",
+            (experiment, scenario, config_json, arrivals, json.dumps(values), seconds),
+        )
+        self.db.commit()
+
+    def exact(self, experiment: str) -> dict[str, dict]:
+        """scenario -> {"scenario_config", "arrivals", "exact_values"} of `experiment`."""
+        rows = self.db.execute(
+            "SELECT scenario, scenario_config, arrivals, exact_values FROM exact "
+            "WHERE experiment = ?",
+            (experiment,),
+        )
+        return {
+            r["scenario"]: {
+                "scenario_config": r["scenario_config"],
+                "arrivals": r["arrivals"],
+                "exact_values": json.loads(r["exact_values"]),
+            }
+            for r in rows
+        }
 
     def count(self) -> int:
         return self.db.execute("SELECT COUNT(*) FROM trials").fetchone()[0]

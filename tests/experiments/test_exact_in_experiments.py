@@ -1,0 +1,72 @@
+"""Scenarios with `exact = true`: the optimum is computed beside the trials, stored, and the
+report shows each allocator's optimality gap and the exact expectations."""
+
+from __future__ import annotations
+
+import pytest
+
+from taskstream.conveyor import ConveyorConfig
+from taskstream.exact import exact_values
+from taskstream.experiments import ResultStore, parse, run_experiment
+from taskstream.experiments.report import write_report
+from taskstream.experiments.spec import ExperimentFileError
+
+FILE = """
+[experiment]
+name = "tiny-exact"
+seed = 3
+trials = 3
+
+[[allocator]]
+name = "heuristic"
+
+[[allocator]]
+name = "greedy"
+
+[[scenario]]
+name = "n2"
+arrivals = "10111"
+exact = true
+n = 2
+horizon = 5
+"""
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_exact_values_are_stored_and_reported(tmp_path, jobs):
+    spec = parse(FILE)
+    results = tmp_path / "r.sqlite"
+    run_experiment(spec, results, jobs=jobs, progress=False)
+    with ResultStore(results) as store:
+        stored = store.exact("tiny-exact")
+        rows = store.rows("tiny-exact")
+    expected = exact_values(ConveyorConfig(n=2, horizon=5), "10111")
+    values = stored["n2"]["exact_values"]
+    assert values["optimum"] == pytest.approx(expected["optimum"])
+    assert values["allocators"]["heuristic"] == pytest.approx(expected["allocators"]["heuristic"])
+    files = write_report(rows, tmp_path / "report", exact={"n2": values})
+    text = files.markdown.read_text()
+    assert "Exact values and optimality gaps" in text
+    heuristic = expected["allocators"]["heuristic"]["total_reward"]
+    assert f"{heuristic:.2f}" in text
+    assert f"{expected['clairvoyant']['total_reward']:.2f}" in text
+
+
+def test_a_second_run_does_not_solve_again(tmp_path):
+    spec = parse(FILE)
+    results = tmp_path / "r.sqlite"
+    run_experiment(spec, results, jobs=1, progress=False)
+    with ResultStore(results) as store:
+        store.db.execute("UPDATE exact SET seconds = -1")
+        store.db.commit()
+    run_experiment(spec, results, jobs=1, progress=False)
+    with ResultStore(results) as store:
+        (seconds,) = store.db.execute("SELECT seconds FROM exact").fetchone()
+    assert seconds == -1
+
+
+def test_exact_must_be_a_boolean_and_fit():
+    with pytest.raises(ExperimentFileError, match=r"scenario\[0\]\.exact: got 'yes'"):
+        parse(FILE.replace("exact = true", 'exact = "yes"'))
+    with pytest.raises(ExperimentFileError, match=r"exact: the exact solution does not fit"):
+        parse(FILE.replace("n = 2\n", "n = 12\n").replace('"10111"', '"paper"'))
