@@ -154,6 +154,21 @@ class MctsAllocator(Allocator):
         self.tree = SearchTree(iterations + 1 if iterations else 4096)
         self.last: RootStats | None = None
         super().__init__(model, seed)
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Compile (or load from Numba's cache) the search now, so that no decision's time
+        budget is spent compiling; draws nothing from `self.rng`."""
+        k = self.model.n_actions
+        tree = self.tree
+        init_tree(
+            tree.nodes, tree.states, tree.counts, self.model.encode(self.model.initial_state())
+        )
+        rng, self.rng = self.rng, np.random.default_rng(0)
+        try:
+            self._run(np.arange(k * k, dtype=np.int64), 1)
+        finally:
+            self.rng = rng
 
     def __repr__(self) -> str:
         s = self.settings

@@ -13,7 +13,7 @@ from numba import njit
 
 from ..conveyor.config import P_N
 from ..conveyor.kernel import ARRIVAL_RANDOM, sample_step, step_reward
-from ..conveyor.layout import STATE_SIZE
+from ..conveyor.layout import STATE_SIZE, row_equals
 from .mcts_tree import (
     C_EDGES,
     C_NODES,
@@ -145,7 +145,7 @@ def _ucb_edge(nodes, edges, edge_value, node, exploration):
 def _find_child(edges, nodes, states, e, state):
     child = edges[e, E_FIRST_CHILD]
     while child != NONE:
-        if np.array_equal(states[child], state):
+        if row_equals(states, child, state):
             return child
         child = nodes[child, N_NEXT_SIBLING]
     return NONE

@@ -8,10 +8,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import episode, experiment, optimal, run
+from . import decide, episode, experiment, optimal, run
 from .common import CliError
 
-COMMANDS = (run, episode, experiment, optimal)
+COMMANDS = (run, episode, decide, experiment, optimal)
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -41,6 +41,7 @@ from .layout import (
     STATE_SIZE,
     TIME_STEP,
     get_tiredness,
+    row_equals,
     set_tiredness,
 )
 
@@ -358,14 +359,6 @@ def arrival_prob(arrived, arrival, p):
     return 1.0 if arrived == arrival else 0.0
 
 
-@njit(cache=True, inline="always")
-def _row_equal(table, k, row):
-    for i in range(row.shape[0]):  # noqa: SIM110 (numba compiles the loop, not all())
-        if table[k, i] != row[i]:
-            return False
-    return True
-
-
 @njit(cache=True)
 def enumerate_transitions(
     s, robot_action, human_action, p, arrival, out_states, out_probs, out_events
@@ -406,7 +399,7 @@ def enumerate_transitions(
                 )
                 slot = count
                 for k in range(count):
-                    if _row_equal(out_states, k, scratch):
+                    if row_equals(out_states, k, scratch):
                         slot = k
                         break
                 if slot == count:

@@ -60,3 +60,13 @@ def set_tiredness(s, value):
 @njit(cache=True, inline="always")
 def has_box_at(s, cell):
     return (s[BELT] >> cell) & 1 == 1
+
+
+@njit(cache=True, inline="always")
+def row_equals(table, k, row):
+    """Whether state row `k` of `table` [M, STATE_SIZE] equals `row` (a plain loop: no
+    temporary array, unlike np.array_equal on a slice)."""
+    for i in range(row.shape[0]):  # noqa: SIM110 (numba compiles the loop, not all())
+        if table[k, i] != row[i]:
+            return False
+    return True

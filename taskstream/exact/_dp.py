@@ -28,7 +28,7 @@ from numba import njit
 from ..allocators.rules import RANDOM_CELL, greedy_choice, heuristic_choice
 from ..conveyor import kernel
 from ..conveyor.config import P_ARRIVAL
-from ..conveyor.layout import PACKED, STATE_SIZE
+from ..conveyor.layout import PACKED, STATE_SIZE, row_equals
 from .space import decode_index, state_index
 
 # Columns of a value table row [K]: (expected future reward, expected future packed)
@@ -55,14 +55,6 @@ def _human_table(s, n, p, failed, dest, prob, counts):
         counts[ha] = kernel.human_outcomes(s, ha, p, failed[ha], dest[ha], prob[ha])
 
 
-@njit(cache=True, inline="always")
-def _rows_equal(table, k, row):
-    for i in range(row.shape[0]):  # noqa: SIM110 (numba compiles the loop, not all())
-        if table[k, i] != row[i]:
-            return False
-    return True
-
-
 @njit(cache=True)
 def _human_effects(s, n, p, failed, dest, counts, effect_of, rep_action, rep_case, rows, scratch):
     """Group the (human action, outcome) pairs of `s` by their result; return the count.
@@ -80,7 +72,7 @@ def _human_effects(s, n, p, failed, dest, counts, effect_of, rep_action, rep_cas
             )
             group = n_effects
             for e in range(n_effects):
-                if _rows_equal(rows, e, scratch):
+                if row_equals(rows, e, scratch):
                     group = e
                     break
             if group == n_effects:

@@ -1,0 +1,83 @@
+"""`taskstream decide`: one allocation for a state given as JSON, within a deadline.
+
+For a cell's controller: the state comes in the JSON shape of `ConveyorState.to_dict`
+(a file, or - for standard input), the joint action goes out as one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from ..allocators import registered_names
+from ..conveyor import ConveyorModel
+from .common import (
+    CliError,
+    add_allocator_flags,
+    add_scenario_flags,
+    allocator_from_args,
+    int_arg,
+    pre_parse_allocator,
+    scenario_from_args,
+)
+
+
+def add_parser(commands, argv: list[str]) -> None:
+    parser = commands.add_parser(
+        "decide",
+        help="one joint action for a state given as JSON (for a cell's controller)",
+        description="Read a state (the JSON of ConveyorState.to_dict) from STATE or standard "
+        "input and print the allocator's joint action as one JSON object. With mcts, "
+        "--time-limit S answers within about S seconds.",
+    )
+    parser.add_argument("state", metavar="STATE", nargs="?", default="-",
+                        help="a JSON file, or - for standard input (default -)")  # fmt: skip
+    parser.add_argument(
+        "--allocator",
+        default="mcts",
+        help=f"one of {', '.join(registered_names())}, or 'package.module:Class' (default mcts)",
+    )
+    parser.add_argument("--seed", type=int_arg, default=0, help="the allocator's seed (default 0)")
+    add_scenario_flags(parser)
+    add_allocator_flags(parser, pre_parse_allocator(argv) or "mcts")
+    parser.set_defaults(handler=run)
+
+
+def _read_state(path: str) -> dict:
+    try:
+        text = sys.stdin.read() if path == "-" else Path(path).read_text(encoding="utf-8")
+    except OSError as err:
+        raise CliError(f"STATE: cannot read {path!r} ({err.strerror})") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as err:
+        raise CliError(f"STATE: not JSON ({err.msg} at line {err.lineno})") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    config = scenario_from_args(args)
+    model = ConveyorModel(config)
+    try:
+        state = model.state_from_dict(_read_state(args.state))
+    except ValueError as err:
+        raise CliError(f"STATE: {err}") from None
+    allocator = allocator_from_args(args, model, args.seed)
+    tic = time.perf_counter()
+    robot, human = allocator.act(state)
+    answer = {
+        "robot": model.action_name(robot),
+        "human": model.action_name(human),
+        "seconds": round(time.perf_counter() - tic, 6),
+    }
+    stats = getattr(allocator, "last", None)
+    if stats is not None:
+        answer["iterations"] = stats.iterations
+        answer["best"] = [
+            {"robot": r, "human": h, "visits": v, "mean_return": round(m, 4)}
+            for r, h, v, m in stats.best
+        ]
+    print(json.dumps(answer))
+    return 0

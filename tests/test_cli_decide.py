@@ -1,0 +1,60 @@
+"""`taskstream decide`: a state in as JSON, one joint action out as JSON."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import pytest
+
+import taskstream as ts
+from tests.test_cli import run_main
+
+STATE = {
+    "time_step": 3,
+    "belt": [0, 1, 0, 1, 1],
+    "packed": 0,
+    "missed": 0,
+    "human": {"pos": 1, "has_box": False, "tiredness": 1.3, "time_since_rest": 2},
+    "robot": {"pos": 3, "has_box": False},
+}
+
+
+def test_decide_answers_what_the_allocator_answers(tmp_path, capsys):
+    path = tmp_path / "state.json"
+    path.write_text(json.dumps(STATE))
+    argv = ["decide", str(path), "--rollout", "heuristic", "--iterations", "500", "--seed", "4"]
+    code, out, err = run_main(argv, capsys)
+    assert code == 0, err
+    answer = json.loads(out)
+    model = ts.ConveyorModel()
+    allocator = ts.make_allocator("mcts", model, seed=4, rollout="heuristic", iterations=500)
+    robot, human = allocator.act(model.state_from_dict(STATE))
+    assert (answer["robot"], answer["human"]) == (
+        model.action_name(robot),
+        model.action_name(human),
+    )
+    assert answer["iterations"] == 500
+    assert answer["best"][0]["visits"] >= answer["best"][-1]["visits"]
+
+
+def test_decide_reads_standard_input(monkeypatch, capsys):
+    monkeypatch.setattr("sys.stdin", io.StringIO(json.dumps(STATE)))
+    code, out, _ = run_main(["decide", "--allocator", "heuristic"], capsys)
+    assert code == 0
+    assert json.loads(out)["human"] == "pickup"  # Algorithm 1: at a box, empty-handed
+
+
+@pytest.mark.parametrize(
+    ("text", "says"),
+    [
+        ("not json", "STATE: not JSON"),
+        (json.dumps({**STATE, "belt": [0, 1]}), "belt"),
+        (json.dumps({**STATE, "robot": {"pos": 1, "has_box": False}}), "never share"),
+    ],
+)
+def test_bad_states_are_one_line(monkeypatch, capsys, text, says):
+    monkeypatch.setattr("sys.stdin", io.StringIO(text))
+    code, _, err = run_main(["decide", "--allocator", "heuristic"], capsys)
+    assert code == 2
+    assert err.count("\n") == 1 and says in err, err
