@@ -95,7 +95,7 @@ def search_speed(iterations: int, repeats: int) -> None:
 VARIANTS = {
     "random": {"rollout": "random"},
     "heuristic": {"rollout": "heuristic"},
-    "heuristic+pw": {"rollout": "heuristic", "widening": 0.5, "exploration": 3.0},
+    "heuristic+pw": {"rollout": "heuristic", "widening": 0.7, "exploration": 1.5},
 }
 
 
@@ -112,7 +112,7 @@ def quality(budgets: list[float], trials: int, jobs: int, tuned_up_to: float) ->
         f"## Mean total reward at a time budget per decision (n = 5, paper sequence, "
         f"{trials} trials, {jobs} process(es) of one core each, 95% t-interval)"
     )
-    print("heuristic+pw: widening 0.5, exploration 3 (taskstream's tuning, not the paper's)")
+    print("heuristic+pw: widening 0.7, exploration 1.5 (taskstream's tuning, not the paper's)")
     print(
         f"{'budget s':>9} {'variant':>13} {'total reward':>16} {'packed':>13} "
         f"{'iterations/decision':>20}"
