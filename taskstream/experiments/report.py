@@ -11,6 +11,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import textwrap
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -301,8 +302,9 @@ def figure_belt_lengths(cells: list[Cell], path: Path) -> bool:
     return True
 
 
-def _wrap(label: str) -> str:
-    return label.replace(", ", ",\n")
+def _wrap(label: str, width: int = 12) -> str:
+    """A tick label broken into lines of about `width` characters."""
+    return textwrap.fill(label, width=width, break_long_words=False)
 
 
 # --- rendering ------------------------------------------------------------------------
