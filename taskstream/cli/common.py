@@ -28,7 +28,7 @@ def add_scenario_flags(parser: argparse.ArgumentParser) -> None:
         group.add_argument(
             _flag(f.name),
             dest=f"scenario_{f.name}",
-            type=_number_parser(f.name, int if f.type in ("int", int) else float),
+            type=_number_parser(int if f.type in ("int", int) else float),
             default=None,
             metavar=f.type.upper() if isinstance(f.type, str) else "X",
             help=f"{f.metadata.get('help', '')} (default {f.default})",
@@ -56,7 +56,7 @@ def scenario_from_args(args: argparse.Namespace) -> ConveyorConfig:
         raise CliError(str(err)) from None
 
 
-def _number_parser(name: str, kind: type):
+def _number_parser(kind: type):
     def parse(text: str):
         try:
             return kind(text)
@@ -68,7 +68,7 @@ def _number_parser(name: str, kind: type):
     return parse
 
 
-def _option_parser(name: str, default):
+def _option_parser(default):
     if isinstance(default, bool):
 
         def parse(text: str):
@@ -80,9 +80,9 @@ def _option_parser(name: str, default):
 
         return parse
     if isinstance(default, int):
-        return _number_parser(name, int)
+        return _number_parser(int)
     if isinstance(default, float):
-        return _number_parser(name, float)
+        return _number_parser(float)
     if default is None:
 
         def parse(text: str):
@@ -111,7 +111,7 @@ def add_allocator_flags(parser: argparse.ArgumentParser, allocator: str | None) 
         group.add_argument(
             _flag(name),
             dest=f"option_{name}",
-            type=_option_parser(name, default),
+            type=_option_parser(default),
             default=None,
             metavar="VALUE",
             help=f"{helps.get(name, '')} (default {default})".strip(),
@@ -141,5 +141,4 @@ def pre_parse_allocator(argv: list[str]) -> str | None:
     return known.allocator
 
 
-int_arg = _number_parser("int", int)
-float_arg = _number_parser("float", float)
+int_arg = _number_parser(int)
