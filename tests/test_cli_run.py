@@ -79,3 +79,17 @@ def test_run_errors_are_one_line_naming_the_flag(tmp_path, argv, flag, capsys):
     assert code == 2
     assert err.count("\n") == 1, err
     assert err.startswith("taskstream run: error: ") and flag in err
+
+
+def test_an_option_named_like_a_command_flag_gets_a_prefix(tmp_path, capsys):
+    """The optimal allocator's `arrivals` option must not clash with the scenario's
+    --arrivals: it becomes --allocator-arrivals, and its errors name that flag."""
+    code, out, _ = run_main(["run", "--allocator", "optimal", "--help"], capsys)
+    assert code == 0 and "--allocator-arrivals" in out
+    argv = ["run", "--allocator", "optimal", "--n", "1", "--horizon", "3", "--trials", "2",
+            "--jobs", "1", "--quiet", "--results", str(tmp_path / "r.sqlite")]  # fmt: skip
+    assert run_main(argv, capsys)[0] == 0
+    code, _, err = run_main(argv + ["--allocator-arrivals", "nope"], capsys)
+    assert code == 2 and err.startswith("taskstream run: error: --allocator-arrivals: ")
+    code, _, err = run_main(["run", "--allocator", "optimal", "--n", "12"], capsys)
+    assert code == 2 and err.startswith("taskstream run: error: --n: "), err

@@ -107,15 +107,21 @@ def add_allocator_flags(parser: argparse.ArgumentParser, allocator: str | None) 
         return  # reported when the allocator is built
     group = parser.add_argument_group(f"options of allocator {allocator!r}")
     helps = allocator_option_help(allocator)
+    flags = {}
     for name, default in options.items():
+        flag = _flag(name)
+        if flag in parser._option_string_actions:  # taken by the command (e.g. --arrivals)
+            flag = _flag(f"allocator_{name}")
+        flags[name] = flag
         group.add_argument(
-            _flag(name),
+            flag,
             dest=f"option_{name}",
             type=_option_parser(default),
             default=None,
             metavar="VALUE",
             help=f"{helps.get(name, '')} (default {default})".strip(),
         )
+    parser.set_defaults(allocator_flags=flags)
 
 
 def allocator_from_args(args: argparse.Namespace, model: ConveyorModel, seed: int | None):
@@ -129,6 +135,9 @@ def allocator_from_args(args: argparse.Namespace, model: ConveyorModel, seed: in
     except ValueError as err:
         name, _, reason = str(err).partition(": ")
         if name in options:
+            flag = getattr(args, "allocator_flags", {}).get(name, _flag(name))
+            raise CliError(f"{flag}: {reason}") from None
+        if name in ConveyorConfig.field_names():  # the allocator's limit on the scenario
             raise CliError(f"{_flag(name)}: {reason}") from None
         raise CliError(str(err)) from None
 
