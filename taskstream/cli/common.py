@@ -10,7 +10,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
-from ..allocators import allocator_option_help, allocator_options, make_allocator
+from ..allocators import (
+    allocator_option_help,
+    allocator_options,
+    make_allocator,
+    registered_names,
+)
 from ..conveyor import ConveyorConfig, ConveyorModel
 
 
@@ -140,6 +145,18 @@ def allocator_from_args(args: argparse.Namespace, model: ConveyorModel, seed: in
         if name in ConveyorConfig.field_names():  # the allocator's limit on the scenario
             raise CliError(f"{_flag(name)}: {reason}") from None
         raise CliError(str(err)) from None
+
+
+def add_scenario_and_allocator(parser: argparse.ArgumentParser, argv: list[str], default: str):
+    """--allocator, the scenario's flags, and the chosen allocator's own flags."""
+    parser.add_argument(
+        "--allocator",
+        default=default,
+        help=f"one of {', '.join(registered_names())}, or 'package.module:Class' "
+        f"(default {default}); with it given, --help lists its options",
+    )
+    add_scenario_flags(parser)
+    add_allocator_flags(parser, pre_parse_allocator(argv) or default)
 
 
 def pre_parse_allocator(argv: list[str]) -> str | None:

@@ -12,15 +12,12 @@ import sys
 import time
 from pathlib import Path
 
-from ..allocators import registered_names
 from ..conveyor import ConveyorModel
 from .common import (
     CliError,
-    add_allocator_flags,
-    add_scenario_flags,
+    add_scenario_and_allocator,
     allocator_from_args,
     int_arg,
-    pre_parse_allocator,
     scenario_from_args,
 )
 
@@ -35,14 +32,8 @@ def add_parser(commands, argv: list[str]) -> None:
     )
     parser.add_argument("state", metavar="STATE", nargs="?", default="-",
                         help="a JSON file, or - for standard input (default -)")  # fmt: skip
-    parser.add_argument(
-        "--allocator",
-        default="mcts",
-        help=f"one of {', '.join(registered_names())}, or 'package.module:Class' (default mcts)",
-    )
     parser.add_argument("--seed", type=int_arg, default=0, help="the allocator's seed (default 0)")
-    add_scenario_flags(parser)
-    add_allocator_flags(parser, pre_parse_allocator(argv) or "mcts")
+    add_scenario_and_allocator(parser, argv, default="mcts")
     parser.set_defaults(handler=run)
 
 

@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from ..allocators import registered_names
 from ..conveyor import ConveyorModel
 from ..episode import run_episode
 from .common import (
     CliError,
-    add_allocator_flags,
-    add_scenario_flags,
+    add_scenario_and_allocator,
     allocator_from_args,
     int_arg,
-    pre_parse_allocator,
     scenario_from_args,
 )
 
@@ -25,15 +22,8 @@ def add_parser(commands, argv: list[str]) -> None:
         description="Play one trial and draw every step: the belt, the agents, the joint "
         "action and its reward.",
     )
-    parser.add_argument(
-        "--allocator",
-        default="heuristic",
-        help=f"one of {', '.join(registered_names())}, or 'package.module:Class' "
-        "(default heuristic)",
-    )
     parser.add_argument("--seed", type=int_arg, default=0, help="seed of the trial (default 0)")
-    add_scenario_flags(parser)
-    add_allocator_flags(parser, pre_parse_allocator(argv) or "heuristic")
+    add_scenario_and_allocator(parser, argv, default="heuristic")
     parser.set_defaults(handler=run)
 
 

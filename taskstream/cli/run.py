@@ -12,7 +12,6 @@ import hashlib
 import json
 from pathlib import Path
 
-from ..allocators import registered_names
 from ..conveyor import ConveyorModel
 from ..experiments import ResultsMismatchError, ResultStore, run_experiment
 from ..experiments.report import cells_of
@@ -20,11 +19,9 @@ from ..experiments.runner import BACKENDS
 from ..experiments.spec import AllocatorSpec, ExperimentSpec, ScenarioSpec
 from .common import (
     CliError,
-    add_allocator_flags,
-    add_scenario_flags,
+    add_scenario_and_allocator,
     allocator_from_args,
     int_arg,
-    pre_parse_allocator,
     scenario_from_args,
 )
 
@@ -49,12 +46,6 @@ def add_parser(commands, argv: list[str]) -> None:
         "pool and print each metric's mean with its 95%% Student-t interval. Trials are "
         "stored as they finish (--results); the same command again resumes.",
     )
-    parser.add_argument(
-        "--allocator",
-        default="mcts",
-        help=f"one of {', '.join(registered_names())}, or 'package.module:Class' "
-        "(default mcts); with it given, --help lists its options",
-    )
     parser.add_argument("--trials", type=int_arg, default=50, help="trials (default 50)")
     parser.add_argument(
         "--seed", type=int_arg, default=0, help="base seed of the trials (default 0)"
@@ -72,8 +63,7 @@ def add_parser(commands, argv: list[str]) -> None:
         help="SQLite database the trials go to (default results/run.sqlite)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_scenario_flags(parser)
-    add_allocator_flags(parser, pre_parse_allocator(argv) or "mcts")
+    add_scenario_and_allocator(parser, argv, default="mcts")
     parser.set_defaults(handler=run)
 
 
