@@ -6,6 +6,7 @@ from .mcts import MctsAllocator
 from .registry import (
     allocator_option_help,
     allocator_options,
+    allocator_presets,
     make_allocator,
     register,
     registered_names,
@@ -25,6 +26,7 @@ def _optimal(model, seed=None, *, arrivals="bernoulli", max_table_states=None):
     return OptimalAllocator(model, seed, arrivals=arrivals, max_table_states=max_table_states)
 
 
+_optimal.PRESETS = {"boxpusher": {}}  # the optimum of whatever rules the model has
 register("optimal", _optimal)
 
 __all__ = [
@@ -35,6 +37,7 @@ __all__ = [
     "MctsAllocator",
     "RandomAllocator",
     "allocator_option_help",
+    "allocator_presets",
     "allocator_options",
     "make_allocator",
     "register",

@@ -1,44 +1,88 @@
-"""The rule-based allocators of the paper, over the compiled rules in `rules`."""
+"""The rule-based allocators of the paper, over the compiled rule in `rules`."""
 
 from __future__ import annotations
 
 from ..conveyor import ConveyorModel, ConveyorState
 from .base import Allocator
-from .rules import RANDOM_CELL, greedy_choice, heuristic_choice
+from .rules import (
+    BOXPUSHER_GREEDY,
+    BOXPUSHER_HEURISTIC,
+    RANDOM_CELL,
+    SPEC_GREEDY,
+    SPEC_HEURISTIC,
+    RuleSettings,
+    changed_options,
+    rule_choice,
+)
+
+RULE_OPTION_HELP = {
+    "target": "an idle agent goes to a box's 'current_cell' or its 'next_step_cell'",
+    "entry_box": "assume a box just beyond the entry, so cell n-1 is always a target "
+    "(the authors' code)",
+    "robot_seeks_box": "the robot looks for a box cell the human is not sent to before "
+    "its fallback (false in the authors' code)",
+    "robot_fallback": "where the robot goes with no box cell: 'random_cell' or "
+    "'lowest_free_cell' (the authors' goto_0, or goto_1)",
+    "rest_threshold": "the human rests at this tiredness or more (none: never)",
+}
 
 
-class _RuleAllocator(Allocator):
-    def _resolve(self, robot: int, human: int) -> tuple[int, int]:
+class RuleAllocator(Allocator):
+    """A rule-based allocator (`rules.rule_choice`); its variant is `settings`."""
+
+    OPTION_HELP = RULE_OPTION_HELP
+
+    def __init__(self, model: ConveyorModel, seed: int | None, settings: RuleSettings) -> None:
+        self.settings = settings
+        self.rule = settings.vector()
+        super().__init__(model, seed)
+
+    def act(self, state: ConveyorState) -> tuple[int, int]:
+        robot, human = rule_choice(self.model.encode(state), self.model.params, self.rule)
         if robot == RANDOM_CELL:
             robot = int(self.rng.integers(self.model.n))
         return int(robot), int(human)
 
 
-class HeuristicAllocator(_RuleAllocator):
+class HeuristicAllocator(RuleAllocator):
     """Algorithm 1 of the paper (SPEC.md's reading): rest when tired, chores first,
     then the next-step cell of a box, the human's nearest its lr_bias."""
 
     name = "heuristic"
-    OPTION_HELP = {"rest_threshold": "the human rests at this tiredness or more"}
+    PRESETS = {"boxpusher": changed_options(BOXPUSHER_HEURISTIC, SPEC_HEURISTIC)}
 
     def __init__(
-        self, model: ConveyorModel, seed: int | None = None, *, rest_threshold: float = 3.0
+        self,
+        model: ConveyorModel,
+        seed: int | None = None,
+        *,
+        target: str = SPEC_HEURISTIC.target,
+        entry_box: bool = SPEC_HEURISTIC.entry_box,
+        robot_seeks_box: bool = SPEC_HEURISTIC.robot_seeks_box,
+        robot_fallback: str = SPEC_HEURISTIC.robot_fallback,
+        rest_threshold: float | None = SPEC_HEURISTIC.rest_threshold,
     ) -> None:
-        if not isinstance(rest_threshold, (int, float)) or isinstance(rest_threshold, bool):
-            raise ValueError(f"rest_threshold: got {rest_threshold!r}; allowed: a number")
-        self.rest_threshold = float(rest_threshold)
-        super().__init__(model, seed)
-
-    def act(self, state: ConveyorState) -> tuple[int, int]:
-        s = self.model.encode(state)
-        return self._resolve(*heuristic_choice(s, self.model.params, self.rest_threshold))
+        settings = RuleSettings(target, entry_box, robot_seeks_box, robot_fallback, rest_threshold)
+        super().__init__(model, seed, settings)
 
 
-class GreedyAllocator(_RuleAllocator):
-    """The paper's greedy policy: the box that leaves soonest, at its current cell."""
+class GreedyAllocator(RuleAllocator):
+    """The paper's greedy policy: the box that leaves soonest, at its current cell; the
+    human never rests."""
 
     name = "greedy"
+    PRESETS = {"boxpusher": changed_options(BOXPUSHER_GREEDY, SPEC_GREEDY)}
 
-    def act(self, state: ConveyorState) -> tuple[int, int]:
-        s = self.model.encode(state)
-        return self._resolve(*greedy_choice(s, self.model.params))
+    def __init__(
+        self,
+        model: ConveyorModel,
+        seed: int | None = None,
+        *,
+        target: str = SPEC_GREEDY.target,
+        entry_box: bool = SPEC_GREEDY.entry_box,
+        robot_seeks_box: bool = SPEC_GREEDY.robot_seeks_box,
+        robot_fallback: str = SPEC_GREEDY.robot_fallback,
+        rest_threshold: float | None = SPEC_GREEDY.rest_threshold,
+    ) -> None:
+        settings = RuleSettings(target, entry_box, robot_seeks_box, robot_fallback, rest_threshold)
+        super().__init__(model, seed, settings)

@@ -5,6 +5,12 @@ distinct successor of an edge becomes its own node. Leaves are valued by a
 discounted rollout of random or heuristic (Algorithm 1) actions. The budget is
 a number of iterations (reproducible: the same seed gives the same decisions)
 or a wall-clock time limit per decision.
+
+`preset="boxpusher"` is the search as the paper's code runs it (BOXPUSHER.md): a
+one-level UCB1 bandit over the root's legal joint actions, each pull scored by one
+undiscounted 20-step rollout after the sampled successor, unpulled arms competing
+through a 0.1 floor, the decision by mean, 5,000 pulls. Each of those is an option
+of its own, so any one can be switched off.
 """
 
 from __future__ import annotations
@@ -16,20 +22,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..conveyor import ConveyorModel, ConveyorState
+from . import mcts_search as search
 from .base import Allocator
-from .mcts_search import (
-    ROLLOUT_HEURISTIC,
-    ROLLOUT_RANDOM,
-    best_root_action,
-    init_tree,
-    run_iterations,
-)
+from .heuristic import RULE_OPTION_HELP
+from .mcts_search import best_root_action, init_tree, run_iterations
 from .mcts_tree import SearchTree
+from .rules import BOXPUSHER_HEURISTIC, SPEC_HEURISTIC, RuleSettings, changed_options
 
-ROLLOUTS = {"random": ROLLOUT_RANDOM, "heuristic": ROLLOUT_HEURISTIC}
+ROLLOUTS = {"random": search.ROLLOUT_RANDOM, "heuristic": search.ROLLOUT_HEURISTIC}
 #: Which untried joint action a node expands first: the rollout policy's own action
 #: ("rollout"), or the next one of a random permutation ("random").
 EXPANSIONS = ("rollout", "random")
+DECISIONS = {"visits": search.DECIDE_VISITS, "mean": search.DECIDE_MEAN}
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,13 @@ class MctsConfig:
     rest_threshold: float = 3.0
     expand_first: str = "rollout"
     widening: float = 0.0
+    legal_only: bool = False
+    root_reward: bool = True
+    unpulled_floor: float = 0.0
+    decision: str = "visits"
+    entry_box: bool = False
+    robot_seeks_box: bool = True
+    robot_fallback: str = "random_cell"
 
     def __post_init__(self) -> None:
         if self.rollout not in ROLLOUTS:
@@ -79,8 +90,52 @@ class MctsConfig:
             raise ValueError(
                 f"widening: got {self.widening!r}; allowed: a number from 0 (plain UCB1) to 1"
             )
+        for name in ("legal_only", "root_reward"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ValueError(f"{name}: got {getattr(self, name)!r}; allowed: true or false")
+        if not (_is_real(self.unpulled_floor) and 0 <= self.unpulled_floor < math.inf):
+            raise ValueError(
+                f"unpulled_floor: got {self.unpulled_floor!r}; allowed: 0 (every arm tried "
+                "first) or a number > 0"
+            )
+        if self.decision not in DECISIONS:
+            raise ValueError(
+                f"decision: got {self.decision!r}; allowed: {', '.join(repr(d) for d in DECISIONS)}"
+            )
         if not _is_real(self.rest_threshold):
             raise ValueError(f"rest_threshold: got {self.rest_threshold!r}; allowed: a number")
+        self.rollout_rule()  # checks the rollout policy's options
+
+    def rollout_rule(self) -> RuleSettings:
+        """The heuristic rollouts' rule: Algorithm 1 with this search's rule options."""
+        return RuleSettings(
+            target=SPEC_HEURISTIC.target,
+            entry_box=self.entry_box,
+            robot_seeks_box=self.robot_seeks_box,
+            robot_fallback=self.robot_fallback,
+            rest_threshold=self.rest_threshold,
+        )
+
+    def vector(self) -> np.ndarray:
+        """The settings as the compiled search reads them (`mcts_search.O_*`)."""
+        opts = np.zeros(search.N_OPTS, dtype=np.float64)
+        opts[search.O_EXPLORATION] = self.exploration
+        opts[search.O_MAX_DEPTH] = self.max_depth
+        opts[search.O_DISCOUNT] = self.discount
+        opts[search.O_ROLLOUT] = ROLLOUTS[self.rollout]
+        opts[search.O_ROLLOUT_DEPTH] = self.rollout_depth
+        # Under a floor, arms are tried in their listed order, none first.
+        opts[search.O_ROLLOUT_FIRST] = self.expand_first == "rollout" and not self.floored
+        opts[search.O_WIDENING] = self.widening
+        opts[search.O_LEGAL_ONLY] = self.legal_only
+        opts[search.O_ROOT_REWARD] = self.root_reward
+        opts[search.O_UNPULLED_FLOOR] = self.unpulled_floor
+        opts[search.O_DECISION] = DECISIONS[self.decision]
+        return opts
+
+    @property
+    def floored(self) -> bool:
+        return self.unpulled_floor > 0
 
 
 def _is_int(value) -> bool:
@@ -119,6 +174,33 @@ class MctsAllocator(Allocator):
         "expand_first": "a node's first new action: 'rollout' (the rollout policy's) or 'random'",
         "widening": "progressive widening exponent: a node visited N times has "
         "ceil((N+1)^w) actions; 0 = plain UCB1, every action tried",
+        "legal_only": "search and sample only legal actions: pickup and putdown only where "
+        "they would succeed (the authors' code)",
+        "root_reward": "count the root step's own reward in the values (false in the "
+        "authors' code)",
+        "unpulled_floor": "0: every arm is tried before UCB1 compares them; > 0 (the "
+        "authors' 0.1): all arms compete at once, an unpulled one counting this many "
+        "visits, in their listed order",
+        "decision": "play the root's most visited arm ('visits') or the highest mean "
+        "('mean', the authors')",
+        **{
+            k: f"heuristic rollouts: {v}"
+            for k, v in RULE_OPTION_HELP.items()
+            if k in ("entry_box", "robot_seeks_box", "robot_fallback")
+        },
+    }
+    #: The search as the paper's code runs it; max_depth 1 is its flat root bandit.
+    PRESETS = {
+        "boxpusher": dict(
+            iterations=5000,
+            legal_only=True,
+            max_depth=1,
+            discount=1.0,
+            root_reward=False,
+            unpulled_floor=0.1,
+            decision="mean",
+            **changed_options(BOXPUSHER_HEURISTIC, SPEC_HEURISTIC),
+        )
     }
 
     def __init__(
@@ -136,6 +218,13 @@ class MctsAllocator(Allocator):
         rest_threshold: float = 3.0,
         expand_first: str = "rollout",
         widening: float = 0.0,
+        legal_only: bool = False,
+        root_reward: bool = True,
+        unpulled_floor: float = 0.0,
+        decision: str = "visits",
+        entry_box: bool = False,
+        robot_seeks_box: bool = True,
+        robot_fallback: str = "random_cell",
     ) -> None:
         if iterations is None and time_limit is None:
             iterations = 1000
@@ -150,7 +239,17 @@ class MctsAllocator(Allocator):
             rest_threshold=rest_threshold,
             expand_first=expand_first,
             widening=widening,
+            legal_only=legal_only,
+            root_reward=root_reward,
+            unpulled_floor=unpulled_floor,
+            decision=decision,
+            entry_box=entry_box,
+            robot_seeks_box=robot_seeks_box,
+            robot_fallback=robot_fallback,
         )
+        self.opts = self.settings.vector()
+        self.rule = self.settings.rollout_rule().vector()
+        self.listed = listed_order(model.n)
         self.tree = SearchTree(iterations + 1 if iterations else 4096)
         self.last: RootStats | None = None
         super().__init__(model, seed)
@@ -166,7 +265,12 @@ class MctsAllocator(Allocator):
         )
         rng, self.rng = self.rng, np.random.default_rng(0)
         try:
-            self._run(np.arange(k * k, dtype=np.int64), 1)
+            order = np.arange(k * k, dtype=np.int64)
+            self._run(order, 1)
+            best_root_action(
+                tree.nodes, tree.states, tree.edges, tree.edge_value, order, self.model.params,
+                self.opts,
+            )  # fmt: skip
         finally:
             self.rng = rng
 
@@ -191,7 +295,7 @@ class MctsAllocator(Allocator):
         s = self.settings
         tree = self.tree
         k = self.model.n_actions
-        order = self.rng.permutation(k * k).astype(np.int64)
+        order = self.listed if s.floored else self.rng.permutation(k * k).astype(np.int64)
         start = time.perf_counter()
         init_tree(tree.nodes, tree.states, tree.counts, root)
         done = 0
@@ -213,20 +317,22 @@ class MctsAllocator(Allocator):
                     break
                 rate = chunk / max(now - tic, 1e-9)
                 chunk = int(max(16, min(rate * left, rate * 0.005)))
-        joint = int(best_root_action(tree.nodes, tree.edges, tree.edge_value))
+        joint = int(
+            best_root_action(
+                tree.nodes, tree.states, tree.edges, tree.edge_value, order, self.model.params,
+                self.opts,
+            )
+        )  # fmt: skip
         self.last = self._stats(done, time.perf_counter() - start)
         self.decisions += 1
         self.iterations_done += done
         return joint // k, joint % k
 
     def _run(self, order: np.ndarray, iterations: int) -> None:
-        s, tree = self.settings, self.tree
+        tree = self.tree
         run_iterations(
             tree.nodes, tree.states, tree.edges, tree.edge_value, tree.counts, order,
-            self.model.params, iterations, float(s.exploration), int(s.max_depth),
-            float(s.discount), ROLLOUTS[s.rollout], int(s.rollout_depth),
-            float(s.rest_threshold), s.expand_first == "rollout",
-            float(s.widening), self.rng,
+            self.model.params, iterations, self.opts, self.rule, self.rng,
         )  # fmt: skip
 
     def _stats(self, iterations: int, seconds: float, top: int = 5) -> RootStats:
@@ -239,3 +345,11 @@ class MctsAllocator(Allocator):
             nodes=self.tree.n_nodes,
             best=tuple((names[a // k], names[a % k], v, m) for a, v, m in edges),
         )
+
+
+def listed_order(n: int) -> np.ndarray:
+    """The joint actions as the authors' code lists them: human-major, each agent's
+    actions in the order goto_0 .. goto_{n-1}, goto_drop, rest, pickup, putdown."""
+    k = n + 4
+    agent = list(range(n)) + [n + 1, n + 3, n, n + 2]
+    return np.array([robot * k + human for human in agent for robot in agent], dtype=np.int64)

@@ -4,6 +4,11 @@ Everything here runs in nopython mode over the arrays of `mcts_tree.SearchTree`
 and the kernel's state rows; the only randomness is the Generator passed in.
 `run_iterations` does a bounded number of iterations and returns, so the caller
 can keep a wall-clock deadline between calls and grow the tree.
+
+The search's settings travel as one float64 vector (`O_*` slots), so that the
+authors' variant (BOXPUSHER.md) is a set of values, not a second search: legal
+actions only, a one-level tree (max_depth 1), undiscounted values without the root
+step's reward, UCB1 with a floor for unpulled arms, the decision by mean.
 """
 
 import math
@@ -14,6 +19,7 @@ from numba import njit
 from ..conveyor.config import P_N
 from ..conveyor.kernel import ARRIVAL_RANDOM, sample_step, step_reward
 from ..conveyor.layout import STATE_SIZE, row_equals
+from ..conveyor.masks import HUMAN, ROBOT, is_legal, legal_count, nth_legal
 from .mcts_tree import (
     C_EDGES,
     C_NODES,
@@ -32,28 +38,54 @@ from .mcts_tree import (
     NONE,
     ROOT,
 )
-from .rules import heuristic_choice, resolve_random_cell
+from .rules import resolve_random_cell, rule_choice
 
 ROLLOUT_RANDOM = 0
 ROLLOUT_HEURISTIC = 1
+DECIDE_VISITS = 0
+DECIDE_MEAN = 1
+
+# Slots of the settings vector `opts`.
+O_EXPLORATION = 0  # UCB1's c
+O_MAX_DEPTH = 1  # deepest node below the root; 1 is a flat bandit over the root's arms
+O_DISCOUNT = 2  # along the tree and the rollouts
+O_ROLLOUT = 3  # ROLLOUT_RANDOM or ROLLOUT_HEURISTIC
+O_ROLLOUT_DEPTH = 4
+O_ROLLOUT_FIRST = 5  # 1: a node's first arm is the rollout policy's action
+O_WIDENING = 6  # progressive widening exponent; 0: every arm is tried first
+O_LEGAL_ONLY = 7  # 1: arms and random rollouts use legal actions only
+O_ROOT_REWARD = 8  # 0: the root step's own reward is left out of the values
+O_UNPULLED_FLOOR = 9  # > 0: UCB1 over every arm, an unpulled one counting this many visits
+O_DECISION = 10  # DECIDE_VISITS or DECIDE_MEAN
+N_OPTS = 11
 
 
 @njit(cache=True, inline="always")
-def rollout_action(s, p, n_actions, rollout, rest_threshold, rng):
+def _joint_is_legal(s, action, n_actions, p):
+    return is_legal(s, ROBOT, action // n_actions, p) and is_legal(s, HUMAN, action % n_actions, p)
+
+
+@njit(cache=True, inline="always")
+def rollout_action(s, p, n_actions, opts, rule, rng):
     """The joint action a rollout takes in state `s`."""
-    if rollout == ROLLOUT_HEURISTIC:
-        robot, human = heuristic_choice(s, p, rest_threshold)
+    if opts[O_ROLLOUT] == ROLLOUT_HEURISTIC:
+        robot, human = rule_choice(s, p, rule)
         return resolve_random_cell(robot, n_actions - 4, rng), human
+    if opts[O_LEGAL_ONLY] == 1:
+        robot = nth_legal(s, ROBOT, rng.integers(0, legal_count(s, ROBOT, p)), p)
+        human = nth_legal(s, HUMAN, rng.integers(0, legal_count(s, HUMAN, p)), p)
+        return robot, human
     return rng.integers(0, n_actions), rng.integers(0, n_actions)
 
 
 @njit(cache=True, inline="always")
-def rollout_value(s, p, n_actions, depth, discount, rollout, rest_threshold, rng):
-    """Discounted return of `depth` steps of the rollout policy from `s` (s is overwritten)."""
+def rollout_value(s, p, n_actions, opts, rule, rng):
+    """Discounted return of the rollout policy's steps from `s` (s is overwritten)."""
     total = 0.0
     weight = 1.0
-    for _ in range(depth):
-        robot, human = rollout_action(s, p, n_actions, rollout, rest_threshold, rng)
+    discount = opts[O_DISCOUNT]
+    for _ in range(np.int64(opts[O_ROLLOUT_DEPTH])):
+        robot, human = rollout_action(s, p, n_actions, opts, rule, rng)
         sample_step(s, s, robot, human, p, rng, ARRIVAL_RANDOM)
         total += weight * step_reward(s, p)
         weight *= discount
@@ -91,43 +123,65 @@ def _new_edge(nodes, edges, edge_value, counts, node, action):
 
 
 @njit(cache=True, inline="always")
-def _next_untried(
-    nodes, node, state, order, p, n_actions, rollout, rest_threshold, rollout_first, rng
-):
-    """The joint action a node expands next.
+def _arm_count(state, p, n_joint, opts):
+    """How many arms a node in `state` has: every joint action, or the legal ones."""
+    if opts[O_LEGAL_ONLY] == 1:
+        return legal_count(state, ROBOT, p) * legal_count(state, HUMAN, p)
+    return n_joint
 
-    With `rollout_first`, a node's first expansion is the rollout policy's own
-    action, so a fresh node is first valued by following that policy from it;
-    then the permutation `order` from the node's offset, skipping that action.
+
+@njit(cache=True, inline="always")
+def _peek_untried(nodes, node, state, order, p, n_actions, opts):
+    """(the next untried arm in the node's order, the cursor after it), or (NONE, cursor).
+
+    The order is the permutation `order` from the node's offset, skipping the arm
+    expanded first and, with legal actions only, the illegal ones.
     """
     n_joint = n_actions * n_actions
-    if rollout_first and nodes[node, N_TRIED] == 0:
-        robot, human = rollout_action(state, p, n_actions, rollout, rest_threshold, rng)
+    offset = nodes[node, N_ORDER_OFFSET]
+    cursor = nodes[node, N_CURSOR]
+    legal_only = opts[O_LEGAL_ONLY] == 1
+    while cursor < n_joint:
+        action = order[(offset + cursor) % n_joint]
+        cursor += 1
+        if action == nodes[node, N_FIRST_ACTION]:
+            continue
+        if legal_only and not _joint_is_legal(state, action, n_actions, p):
+            continue
+        return action, cursor
+    return NONE, cursor
+
+
+@njit(cache=True, inline="always")
+def _next_untried(nodes, node, state, order, p, n_actions, opts, rule, rng):
+    """The joint action a node expands next.
+
+    With O_ROLLOUT_FIRST, a node's first expansion is the rollout policy's own
+    action, so a fresh node is first valued by following that policy from it;
+    then the node's order (`_peek_untried`).
+    """
+    if opts[O_ROLLOUT_FIRST] == 1 and nodes[node, N_TRIED] == 0:
+        robot, human = rollout_action(state, p, n_actions, opts, rule, rng)
         action = robot * n_actions + human
         nodes[node, N_FIRST_ACTION] = action
         return action
-    offset = nodes[node, N_ORDER_OFFSET]
-    action = order[(offset + nodes[node, N_CURSOR]) % n_joint]
-    nodes[node, N_CURSOR] += 1
-    if action == nodes[node, N_FIRST_ACTION]:
-        action = order[(offset + nodes[node, N_CURSOR]) % n_joint]
-        nodes[node, N_CURSOR] += 1
+    action, cursor = _peek_untried(nodes, node, state, order, p, n_actions, opts)
+    nodes[node, N_CURSOR] = cursor
     return action
 
 
 @njit(cache=True, inline="always")
-def _arms_allowed(visits, n_joint, widening):
-    """How many joint actions a node visited `visits` times may have: all of them for plain
+def _arms_allowed(visits, n_arms, widening):
+    """How many arms a node visited `visits` times may have: all of them for plain
     UCB1 (widening 0), else ceil((visits + 1) ** widening) (progressive widening)."""
     if widening <= 0.0:
-        return n_joint
-    return min(n_joint, np.int64(math.ceil((visits + 1) ** widening)))
+        return n_arms
+    return min(n_arms, np.int64(math.ceil((visits + 1) ** widening)))
 
 
 @njit(cache=True, inline="always")
-def _ucb_edge(nodes, edges, edge_value, node, exploration):
-    """The edge maximising mean + c * sqrt(ln N(node) / N(edge)); ties: the first found."""
-    log_n = math.log(nodes[node, N_VISITS])
+def _ucb_edge(nodes, edges, edge_value, node, exploration, log_n):
+    """(edge, score) maximising mean + c * sqrt(log_n / N(edge)); ties: the first found."""
     best = NONE
     best_score = -np.inf
     e = nodes[node, N_FIRST_EDGE]
@@ -138,7 +192,29 @@ def _ucb_edge(nodes, edges, edge_value, node, exploration):
             best_score = score
             best = e
         e = edges[e, E_NEXT_EDGE]
-    return best
+    return best, best_score
+
+
+@njit(cache=True, inline="always")
+def _expands(nodes, edges, edge_value, node, state, order, p, n_actions, opts):
+    """Whether the node tries a new arm now (else UCB1 picks among its edges).
+
+    Plain UCB1 tries every arm first (or, widened, as many as its visits allow).
+    With an unpulled floor (the authors' rule), every arm competes at once: an
+    unpulled one scores c * sqrt(ln(N + 1) / floor), N + 1 counting from 1.
+    """
+    n_arms = _arm_count(state, p, n_actions * n_actions, opts)
+    tried = nodes[node, N_TRIED]
+    if tried >= n_arms:
+        return False
+    floor = opts[O_UNPULLED_FLOOR]
+    if floor <= 0.0:
+        return tried < _arms_allowed(nodes[node, N_VISITS], n_arms, opts[O_WIDENING])
+    if tried == 0:
+        return True
+    log_n = math.log(nodes[node, N_VISITS] + 1)
+    _, best_score = _ucb_edge(nodes, edges, edge_value, node, opts[O_EXPLORATION], log_n)
+    return opts[O_EXPLORATION] * math.sqrt(log_n / floor) > best_score
 
 
 @njit(cache=True, inline="always")
@@ -165,35 +241,22 @@ def init_tree(nodes, states, counts, root_state):
 
 
 @njit(cache=True)
-def run_iterations(
-    nodes,
-    states,
-    edges,
-    edge_value,
-    counts,
-    order,
-    p,
-    iterations,
-    exploration,
-    max_depth,
-    discount,
-    rollout,
-    rollout_depth,
-    rest_threshold,
-    rollout_first,
-    widening,
-    rng,
-):
+def run_iterations(nodes, states, edges, edge_value, counts, order, p, iterations, opts, rule, rng):
     """Run `iterations` MCTS iterations on the tree rooted at node ROOT.
 
-    `order` [A] is a permutation of the joint actions; a node tries its untried
-    actions in that order, starting at its own random offset (after the rollout
-    policy's action, with `rollout_first`). With `widening` > 0 a node visited
-    N times considers only its first ceil((N + 1) ** widening) actions in that
-    order. The tree must have room for `iterations` more nodes and edges.
+    `order` [A] lists the joint actions; a node tries its untried arms in that order,
+    from its own random offset (after the rollout policy's action, with
+    O_ROLLOUT_FIRST), or from the start under an unpulled floor. With widening > 0 a
+    node visited N times considers only its first ceil((N + 1) ** widening) arms.
+    `opts` [N_OPTS] holds the settings, `rule` the rollout policy's rule vector. The
+    tree must have room for `iterations` more nodes and edges.
     """
     n_actions = np.int64(p[P_N]) + 4
     n_joint = n_actions * n_actions
+    max_depth = np.int64(opts[O_MAX_DEPTH])
+    discount = opts[O_DISCOUNT]
+    exploration = opts[O_EXPLORATION]
+    floored = opts[O_UNPULLED_FLOOR] > 0.0
     path_nodes = np.empty(max_depth + 2, dtype=np.int64)
     path_edges = np.empty(max_depth + 2, dtype=np.int64)
     path_rewards = np.empty(max_depth + 2, dtype=np.float64)
@@ -206,43 +269,29 @@ def run_iterations(
         while True:
             path_nodes[length] = node
             if nodes[node, N_DEPTH] >= max_depth:
-                leaf_value = rollout_value(
-                    cur, p, n_actions, rollout_depth, discount, rollout, rest_threshold, rng
-                )
+                leaf_value = rollout_value(cur, p, n_actions, opts, rule, rng)
                 break
-            tried = nodes[node, N_TRIED]
-            expanding = tried < _arms_allowed(nodes[node, N_VISITS], n_joint, widening)
+            expanding = _expands(nodes, edges, edge_value, node, cur, order, p, n_actions, opts)
             if expanding:
-                action = _next_untried(
-                    nodes,
-                    node,
-                    cur,
-                    order,
-                    p,
-                    n_actions,
-                    rollout,
-                    rest_threshold,
-                    rollout_first,
-                    rng,
-                )
+                action = _next_untried(nodes, node, cur, order, p, n_actions, opts, rule, rng)
                 e = _new_edge(nodes, edges, edge_value, counts, node, action)
             else:
-                e = _ucb_edge(nodes, edges, edge_value, node, exploration)
+                log_n = math.log(nodes[node, N_VISITS] + (1 if floored else 0))
+                e, _ = _ucb_edge(nodes, edges, edge_value, node, exploration, log_n)
                 action = edges[e, E_ACTION]
             sample_step(cur, cur, action // n_actions, action % n_actions, p, rng, ARRIVAL_RANDOM)
             path_edges[length] = e
             path_rewards[length] = step_reward(cur, p)
+            if length == 0 and opts[O_ROOT_REWARD] == 0:
+                path_rewards[length] = 0.0
             length += 1
             child = NONE if expanding else _find_child(edges, nodes, states, e, cur)
             if child == NONE:
-                child = _new_node(
-                    nodes, states, counts, cur, nodes[node, N_DEPTH] + 1, rng.integers(0, n_joint)
-                )
+                offset = 0 if floored else rng.integers(0, n_joint)
+                child = _new_node(nodes, states, counts, cur, nodes[node, N_DEPTH] + 1, offset)
                 _attach_child(edges, nodes, e, child)
                 path_nodes[length] = child
-                leaf_value = rollout_value(
-                    cur, p, n_actions, rollout_depth, discount, rollout, rest_threshold, rng
-                )
+                leaf_value = rollout_value(cur, p, n_actions, opts, rule, rng)
                 break
             node = child
         # Backup: the leaf, then every edge and node on the path, from the bottom up.
@@ -257,16 +306,36 @@ def run_iterations(
 
 
 @njit(cache=True)
-def best_root_action(nodes, edges, edge_value):
-    """The root's most visited joint action; ties: the higher mean return."""
+def best_root_action(nodes, states, edges, edge_value, order, p, opts):
+    """The joint action the search plays.
+
+    DECIDE_VISITS: the root's most visited arm, ties: the higher mean. DECIDE_MEAN
+    (the authors'): the highest mean, an untried arm counting 0 (the first of them
+    in the root's order).
+    """
     best = NONE
     best_visits = -1
     best_mean = -np.inf
+    by_mean = opts[O_DECISION] == DECIDE_MEAN
     e = nodes[ROOT, N_FIRST_EDGE]
     while e != NONE:
         visits = edges[e, E_VISITS]
         mean = edge_value[e] / visits if visits > 0 else -np.inf
-        if visits > best_visits or (visits == best_visits and mean > best_mean):
+        if by_mean:
+            better = mean > best_mean
+        else:
+            better = visits > best_visits or (visits == best_visits and mean > best_mean)
+        if better:
             best, best_visits, best_mean = e, visits, mean
         e = edges[e, E_NEXT_EDGE]
+    n_actions = np.int64(p[P_N]) + 4
+    root = states[ROOT]
+    if (
+        by_mean
+        and best_mean < 0.0
+        and nodes[ROOT, N_TRIED] < _arm_count(root, p, n_actions * n_actions, opts)
+    ):
+        action, _ = _peek_untried(nodes, ROOT, root, order, p, n_actions, opts)
+        if action != NONE:
+            return action
     return edges[best, E_ACTION]

@@ -2,7 +2,9 @@
 
 `make_allocator("heuristic", model, seed=1, rest_threshold=3)` builds a registered
 allocator; a name of the form "package.module:Class" imports a user's own class,
-which is called as Class(model, seed=seed, **options).
+which is called as Class(model, seed=seed, **options). `preset="boxpusher"` starts
+from the options in the factory's `PRESETS` mapping (the paper's published code),
+which the options given override.
 """
 
 from __future__ import annotations
@@ -59,9 +61,31 @@ def allocator_option_help(name: str) -> dict[str, str]:
     return dict(getattr(_resolve(name), "OPTION_HELP", {}))
 
 
-def make_allocator(name: str, model: ConveyorModel, seed: int | None = None, **options):
-    """Build allocator `name` for `model`; an unknown option is a ValueError naming it."""
+def allocator_presets(name: str) -> dict[str, dict]:
+    """The allocator's presets: "spec" (its defaults) and those of its `PRESETS` mapping."""
+    return {"spec": {}, **getattr(_resolve(name), "PRESETS", {})}
+
+
+def make_allocator(
+    name: str,
+    model: ConveyorModel,
+    seed: int | None = None,
+    *,
+    preset: str | None = None,
+    **options,
+):
+    """Build allocator `name` for `model`; an unknown option is a ValueError naming it.
+
+    `preset`: start from the options of a named preset ("spec", "boxpusher")."""
     factory = _resolve(name)
+    if preset is not None:
+        presets = allocator_presets(name)
+        if preset not in presets:
+            raise ValueError(
+                f"preset: got {preset!r}; allowed for allocator {name!r}: "
+                f"{', '.join(repr(k) for k in presets)}"
+            )
+        options = {**presets[preset], **options}
     allowed = allocator_options(name)
     unknown = sorted(set(options) - set(allowed))
     if unknown:

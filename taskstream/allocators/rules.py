@@ -1,11 +1,18 @@
 """The paper's rule-based allocators (SPEC.md, "Allocators of the paper"), compiled.
 
-Each returns a joint action (robot, human) for a kernel state row. The one random
-choice both rules can make, "a uniformly random belt cell" for the robot, is
-returned as `RANDOM_CELL` rather than drawn here, so that exact evaluation can
-enumerate it; `resolve_random_cell` draws it for a sampled run. MCTS rollouts,
-the Python allocators and dynamic programming all call these same functions.
+One rule, `rule_choice`, serves the greedy policy, Algorithm 1 and the authors'
+versions of both (BOXPUSHER.md); a small float64 vector (`RuleSettings.vector()`)
+says which variant. Each returns a joint action (robot, human) for a kernel state
+row. The one random choice a rule can make, "a uniformly random belt cell" for the
+robot, is returned as `RANDOM_CELL` rather than drawn here, so that exact
+evaluation can enumerate it; `resolve_random_cell` draws it for a sampled run.
+MCTS rollouts, the Python allocators and dynamic programming all call this function.
 """
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 from numba import njit
@@ -26,6 +33,95 @@ RANDOM_CELL = -1
 #: Human target meaning "not sent to a belt cell this step".
 NO_TARGET = -1
 
+TARGETS = ("current_cell", "next_step_cell")
+FALLBACKS = ("random_cell", "lowest_free_cell")
+
+# Slots of a rule vector.
+R_TARGET = 0  # index in TARGETS
+R_ENTRY_BOX = 1  # 1: a box is assumed just beyond the entry (cell n-1 always a candidate)
+R_ROBOT_SEEKS_BOX = 2  # 1: the robot looks for a box cell before falling back
+R_ROBOT_FALLBACK = 3  # index in FALLBACKS
+R_REST_THRESHOLD = 4  # the human rests at this tiredness or more (inf: never)
+RULE_SIZE = 5
+
+
+@dataclass(frozen=True)
+class RuleSettings:
+    """Which variant of the rule-based allocator: SPEC.md's greedy by default."""
+
+    target: str = "current_cell"
+    """Where an idle agent is sent: the 'current_cell' of a box (the lowest occupied cell:
+    SPEC.md's greedy), or its 'next_step_cell' (where a box will be next step, the
+    human's nearest its lr_bias: Algorithm 1)."""
+    entry_box: bool = False
+    """The authors' code assumes a box just beyond the entry, so cell n-1 is always a
+    candidate target."""
+    robot_seeks_box: bool = True
+    """The robot looks for a box cell the human is not sent to; the authors' code
+    overwrites that search, so its robot always takes its fallback."""
+    robot_fallback: str = "random_cell"
+    """Where the robot goes with no box cell: a 'random_cell' (SPEC.md), or the
+    'lowest_free_cell' the human is not sent to (the authors' goto_0, or goto_1)."""
+    rest_threshold: float | None = None
+    """The human rests at this tiredness or more; None: never (greedy)."""
+
+    def __post_init__(self) -> None:
+        if self.target not in TARGETS:
+            raise ValueError(
+                f"target: got {self.target!r}; allowed: {', '.join(repr(t) for t in TARGETS)}"
+            )
+        for name in ("entry_box", "robot_seeks_box"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ValueError(f"{name}: got {getattr(self, name)!r}; allowed: true or false")
+        if self.robot_fallback not in FALLBACKS:
+            raise ValueError(
+                f"robot_fallback: got {self.robot_fallback!r}; allowed: "
+                f"{', '.join(repr(f) for f in FALLBACKS)}"
+            )
+        t = self.rest_threshold
+        if t is not None and (
+            not isinstance(t, (int, float, np.integer, np.floating))
+            or isinstance(t, bool)
+            or math.isnan(t)
+        ):
+            raise ValueError(f"rest_threshold: got {t!r}; allowed: a number, or none (never)")
+
+    def vector(self) -> np.ndarray:
+        """The float64 vector [RULE_SIZE] that `rule_choice` reads."""
+        v = np.empty(RULE_SIZE, dtype=np.float64)
+        v[R_TARGET] = TARGETS.index(self.target)
+        v[R_ENTRY_BOX] = float(self.entry_box)
+        v[R_ROBOT_SEEKS_BOX] = float(self.robot_seeks_box)
+        v[R_ROBOT_FALLBACK] = FALLBACKS.index(self.robot_fallback)
+        v[R_REST_THRESHOLD] = math.inf if self.rest_threshold is None else self.rest_threshold
+        return v
+
+
+#: SPEC.md's greedy policy and Algorithm 1.
+SPEC_GREEDY = RuleSettings()
+SPEC_HEURISTIC = RuleSettings(target="next_step_cell", rest_threshold=3.0)
+#: The same two as the paper's code runs them (BOXPUSHER.md): its greedy is its
+#: heuristic without rests.
+BOXPUSHER_HEURISTIC = RuleSettings(
+    target="next_step_cell",
+    entry_box=True,
+    robot_seeks_box=False,
+    robot_fallback="lowest_free_cell",
+    rest_threshold=3.0,
+)
+BOXPUSHER_GREEDY = replace(BOXPUSHER_HEURISTIC, rest_threshold=None)
+#: Both rules by preset name.
+RULE_PRESETS = {
+    "spec": {"greedy": SPEC_GREEDY, "heuristic": SPEC_HEURISTIC},
+    "boxpusher": {"greedy": BOXPUSHER_GREEDY, "heuristic": BOXPUSHER_HEURISTIC},
+}
+_SPEC_GREEDY_VECTOR = SPEC_GREEDY.vector()
+
+
+def changed_options(settings: RuleSettings, base: RuleSettings) -> dict:
+    """The fields of `settings` that differ from `base`, as allocator options."""
+    return {k: v for k, v in asdict(settings).items() if v != getattr(base, k)}
+
 
 @njit(cache=True, inline="always")
 def _chores(pos, has_box, belt, n):
@@ -40,58 +136,73 @@ def _chores(pos, has_box, belt, n):
 
 
 @njit(cache=True, inline="always")
-def heuristic_choice(s, p, rest_threshold):
-    """Algorithm 1: the human rests when tired, else works the next-step cell nearest its
-    lr_bias; the robot takes the lowest next-step cell the human is not sent to."""
+def _candidate(belt, cell, n, rule):
+    """Whether `cell` is a target: a box there now, or next step (at cell + 1, or
+    beyond the entry when the rule assumes one there)."""
+    if rule[R_TARGET] == 0:
+        if (belt >> cell) & 1 == 1:
+            return True
+    elif cell + 1 < n and (belt >> (cell + 1)) & 1 == 1:
+        return True
+    return rule[R_ENTRY_BOX] == 1 and cell == n - 1
+
+
+@njit(cache=True, inline="always")
+def rule_choice(s, p, rule):
+    """The joint action (robot, human) of the rule-based allocator `rule` in row `s`.
+
+    Human: rest when tired; else pickup, putdown, goto_drop; else the candidate cell
+    (see `_candidate`) nearest lr_bias under 'next_step_cell', the lowest under
+    'current_cell' (ties: the lower cell); with none, goto_{n-1}. Robot: the same
+    chores; else the lowest candidate cell the human is not sent to (if it seeks
+    boxes); else its fallback.
+    """
     n = np.int64(p[P_N])
-    bias = np.int64(p[P_LR_BIAS])
     belt = s[BELT]
-    if get_tiredness(s) >= rest_threshold:
+    near_bias = rule[R_TARGET] == 1
+    bias = np.int64(p[P_LR_BIAS]) if near_bias else 0
+    if get_tiredness(s) >= rule[R_REST_THRESHOLD]:
         human = n + 3
     else:
         human = _chores(s[HUMAN_POS], s[HUMAN_HAS_BOX], belt, n)
         if human < 0:
             human = n - 1
-            best = n + 1  # distance to bias, larger than any real one
-            for cell in range(1, n):  # a box at cell j >= 1 is next at j - 1
-                if (belt >> cell) & 1 == 1:
-                    d = abs(cell - 1 - bias)
+            best = n + 1  # a distance larger than any real one
+            for cell in range(n):
+                if _candidate(belt, cell, n, rule):
+                    d = abs(cell - bias)
                     if d < best:  # strict: ties keep the lower cell
                         best = d
-                        human = cell - 1
+                        human = cell
     target = human if human < n else NO_TARGET
     robot = _chores(s[ROBOT_POS], s[ROBOT_HAS_BOX], belt, n)
     if robot < 0:
         robot = RANDOM_CELL
-        for cell in range(1, n):
-            if (belt >> cell) & 1 == 1 and cell - 1 != target:
-                robot = cell - 1
-                break
+        if rule[R_ROBOT_SEEKS_BOX] == 1:
+            for cell in range(n):
+                if cell != target and _candidate(belt, cell, n, rule):
+                    robot = cell
+                    break
+        if robot == RANDOM_CELL and rule[R_ROBOT_FALLBACK] == 1:
+            robot = 1 if target == 0 and n > 1 else 0
     return robot, human
 
 
 @njit(cache=True, inline="always")
+def heuristic_choice(s, p, rest_threshold):
+    """Algorithm 1 (SPEC.md): `rule_choice` with next-step cells and a rest threshold."""
+    rule = np.empty(RULE_SIZE, dtype=np.float64)
+    rule[:] = _SPEC_GREEDY_VECTOR
+    rule[R_TARGET] = 1
+    rule[R_REST_THRESHOLD] = rest_threshold
+    return rule_choice(s, p, rule)
+
+
+@njit(cache=True, inline="always")
 def greedy_choice(s, p):
-    """The paper's greedy: chase the box that leaves soonest, at its current cell; blind to
+    """SPEC.md's greedy: chase the box that leaves soonest, at its current cell; blind to
     the human's tiredness and bias and to the belt's motion; the human never rests."""
-    n = np.int64(p[P_N])
-    belt = s[BELT]
-    human = _chores(s[HUMAN_POS], s[HUMAN_HAS_BOX], belt, n)
-    if human < 0:
-        human = n - 1
-        for cell in range(n):
-            if (belt >> cell) & 1 == 1:
-                human = cell
-                break
-    target = human if human < n else NO_TARGET
-    robot = _chores(s[ROBOT_POS], s[ROBOT_HAS_BOX], belt, n)
-    if robot < 0:
-        robot = RANDOM_CELL
-        for cell in range(n):
-            if (belt >> cell) & 1 == 1 and cell != target:
-                robot = cell
-                break
-    return robot, human
+    return rule_choice(s, p, _SPEC_GREEDY_VECTOR)
 
 
 @njit(cache=True, inline="always")

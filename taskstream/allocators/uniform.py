@@ -10,6 +10,7 @@ class RandomAllocator(Allocator):
     """Each agent's action uniform over its n + 4 actions, independently."""
 
     name = "random"
+    PRESETS = {"boxpusher": {}}  # the authors' random policy is this one
 
     def act(self, state: ConveyorState) -> tuple[int, int]:
         k = self.model.n_actions

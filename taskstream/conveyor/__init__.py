@@ -1,13 +1,20 @@
 """The conveyor-belt scenario of SPEC.md: configuration, state, rules, arrivals, picture."""
 
 from .actions import action_index, action_name, action_names
-from .arrivals import PAPER_SEQUENCE, BernoulliArrivals, FixedArrivals, make_arrivals
+from .arrivals import (
+    BOXPUSHER_SEQUENCE,
+    PAPER_SEQUENCE,
+    BernoulliArrivals,
+    FixedArrivals,
+    make_arrivals,
+)
 from .config import ConveyorConfig
 from .model import ConveyorModel, StepInfo
 from .render import render
 from .state import ConveyorState, HumanState, RobotState
 
 __all__ = [
+    "BOXPUSHER_SEQUENCE",
     "PAPER_SEQUENCE",
     "BernoulliArrivals",
     "ConveyorConfig",

@@ -2,8 +2,9 @@
 
 Each agent has n + 4 actions: goto_0 .. goto_{n-1} are 0 .. n-1, then pickup = n,
 goto_drop = n + 1, putdown = n + 2, rest = n + 3. Locations: belt pickup cells
-0 .. n-1, then DROP = n, HUMAN_HOME = n + 1, ROBOT_HOME = n + 2. These index
-formulas are the whole encoding; the kernel uses the same ones.
+0 .. n-1, then DROP = n, HUMAN_HOME = n + 1, ROBOT_HOME = n + 2 and REST = n + 3
+(the shared rest location of the authors' rules, `rest_location = "shared"`). These
+index formulas are the whole encoding; the kernel uses the same ones.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 ACTION_WORDS = ("pickup", "goto_drop", "putdown", "rest")
-LOCATION_WORDS = ("drop", "human_home", "robot_home")
+LOCATION_WORDS = ("drop", "human_home", "robot_home", "rest")
 
 
 def n_actions(n: int) -> int:

@@ -13,6 +13,10 @@ import numpy as np
 
 #: SPEC.md's sequence: generated with p = 0.8, 26 arrivals in 30 steps.
 PAPER_SEQUENCE = "111011111111110110111111111101"
+#: The paper's code's list, entries 1..30 (BOXPUSHER.md): 25 arrivals in 30 steps.
+BOXPUSHER_SEQUENCE = "111111111111111011110111011101"
+#: Fixed sequences by name.
+NAMED_SEQUENCES = {"paper": PAPER_SEQUENCE, "boxpusher": BOXPUSHER_SEQUENCE}
 
 
 @dataclass(frozen=True)
@@ -51,25 +55,23 @@ class FixedArrivals:
         return np.array(self.bits[:horizon], dtype=np.int64)
 
     def describe(self) -> str:
-        return (
-            "paper"
-            if "".join(map(str, self.bits)) == PAPER_SEQUENCE
-            else "".join(map(str, self.bits))
-        )
+        text = "".join(map(str, self.bits))
+        return next((name for name, bits in NAMED_SEQUENCES.items() if bits == text), text)
 
 
 ArrivalSource = BernoulliArrivals | FixedArrivals
 
 
 def make_arrivals(spec, p: float = 0.8) -> ArrivalSource:
-    """Parse an arrival source: "paper", "bernoulli", a 0/1 string or list, or a source.
+    """Parse an arrival source: "paper", "boxpusher", "bernoulli", a 0/1 string or list,
+    or a source.
 
     "bernoulli" uses `p` (the scenario's p_arrival).
     """
     if isinstance(spec, (BernoulliArrivals, FixedArrivals)):
         return spec
-    if spec == "paper":
-        return FixedArrivals(tuple(int(c) for c in PAPER_SEQUENCE))
+    if isinstance(spec, str) and spec in NAMED_SEQUENCES:
+        return FixedArrivals(tuple(int(c) for c in NAMED_SEQUENCES[spec]))
     if spec == "bernoulli":
         return BernoulliArrivals(p)
     if isinstance(spec, str) and spec and set(spec) <= {"0", "1"}:
@@ -81,6 +83,6 @@ def make_arrivals(spec, p: float = 0.8) -> ArrivalSource:
     ):
         return FixedArrivals(tuple(int(b) for b in spec))
     raise ValueError(
-        f"arrivals: got {spec!r}; allowed: 'paper', 'bernoulli', or a sequence of 0/1 "
+        f"arrivals: got {spec!r}; allowed: 'paper', 'boxpusher', 'bernoulli', or a sequence of 0/1 "
         "(a string like '1101' or a list)"
     )

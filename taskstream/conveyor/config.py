@@ -1,7 +1,10 @@
-"""Every number of the conveyor-belt scenario, in one validated, frozen value.
+"""Every number and rule of the conveyor-belt scenario, in one validated, frozen value.
 
 The defaults are SPEC.md's. A rule that a study wants to vary is a field here,
 never a constant in the kernel; the kernel reads them from `ConveyorConfig.params()`.
+Where the paper's published code follows another rule than its text, the rule is a
+field whose choices are named (`RULES`); `ConveyorConfig.preset("boxpusher")`
+selects the authors' choices at once.
 """
 
 from __future__ import annotations
@@ -26,7 +29,44 @@ P_HUMAN_FOLLOW = 7
 P_ROBOT_ACCURACY = 8
 P_STEP_COST = 9
 P_DELIVERY_REWARD = 10
-N_PARAMS = 11
+# Rule codes: the index of the field's value in RULES[field].
+P_REST_LOCATION = 11
+P_RESTING = 12
+P_TIREDNESS_VALUES = 13
+P_TIREDNESS_COUNT = 14
+P_HUMAN_FAILURES = 15
+P_ROBOT_INVALID = 16
+P_COLLISION_TO = 17
+N_PARAMS = 18
+
+#: The choices of each rule field, the default (SPEC.md's) first, then the authors' code's.
+RULES: dict[str, tuple[str, ...]] = {
+    "start": ("homes", "belt_and_rest"),
+    "rest_location": ("in_place", "shared"),
+    "resting": ("rest_action", "at_rest_location"),
+    "tiredness_values": ("real", "integer"),
+    "tiredness_count": ("after", "before"),
+    "human_failures": ("every_action", "moves_and_putdown"),
+    "robot_invalid": ("no_effect", "to_rest"),
+    "collision_to": ("robot_home", "rest"),
+}
+_RULE_SLOTS = {
+    "rest_location": P_REST_LOCATION,
+    "resting": P_RESTING,
+    "tiredness_values": P_TIREDNESS_VALUES,
+    "tiredness_count": P_TIREDNESS_COUNT,
+    "human_failures": P_HUMAN_FAILURES,
+    "robot_invalid": P_ROBOT_INVALID,
+    "collision_to": P_COLLISION_TO,
+}
+
+#: Presets: named sets of field values. "boxpusher" is the paper's published code.
+PRESETS: dict[str, dict] = {
+    "spec": {},
+    "boxpusher": {name: choices[1] for name, choices in RULES.items()},
+}
+#: The authors' planners assume Bernoulli(0.5) arrivals on these belt lengths.
+_BOXPUSHER_P_ARRIVAL = {9: 0.5, 13: 0.5}
 
 
 def _setting(default, help_text: str):
@@ -66,6 +106,43 @@ class ConveyorConfig:
         10.0,
         "Scale of the packing term: r_t = -step_cost + delivery_reward * packed_t / t.",
     )
+    # The rules on which the paper's text and its code differ (docs/scenario.md).
+    start: str = _setting(
+        "homes",
+        "Where the trial starts: 'homes' (each agent at its home) or 'belt_and_rest' "
+        "(the human at cell 0, the robot at the shared rest location).",
+    )
+    rest_location: str = _setting(
+        "in_place",
+        "What rest does: 'in_place' (the agent stays where it is) or 'shared' (it moves to "
+        "the one rest location, which both agents may occupy together).",
+    )
+    resting: str = _setting(
+        "rest_action",
+        "When the human recovers: 'rest_action' (a rest that did not fail) or "
+        "'at_rest_location' (whenever it ends a step at the rest location).",
+    )
+    tiredness_values: str = _setting(
+        "real", "Tiredness as a 'real' number or rounded to the nearest 'integer'."
+    )
+    tiredness_count: str = _setting(
+        "after",
+        "Which time-since-rest count the fatigue formula uses: the count 'after' the step "
+        "or the one 'before' it.",
+    )
+    human_failures: str = _setting(
+        "every_action",
+        "Which human actions tiredness can make fail: 'every_action', or "
+        "'moves_and_putdown' (goto_i, goto_drop and a valid putdown).",
+    )
+    robot_invalid: str = _setting(
+        "no_effect",
+        "A robot pickup or putdown whose precondition fails: 'no_effect', or 'to_rest' "
+        "(the robot is sent to the rest location).",
+    )
+    collision_to: str = _setting(
+        "robot_home", "Where a collision sends the robot: 'robot_home' or 'rest'."
+    )
 
     def __post_init__(self) -> None:
         _check_int("n", self.n, 1, MAX_BELT_LENGTH)
@@ -85,6 +162,60 @@ class ConveyorConfig:
         _check_real("robot_accuracy", self.robot_accuracy, 0.0, 1.0)
         _check_real("step_cost", self.step_cost, None, None)
         _check_real("delivery_reward", self.delivery_reward, None, None)
+        for name, choices in RULES.items():
+            value = getattr(self, name)
+            if value not in choices:
+                raise ValueError(
+                    f"{name}: got {value!r}; allowed: {', '.join(repr(c) for c in choices)}"
+                )
+        if self.resting == "at_rest_location" and self.rest_location != "shared":
+            raise ValueError(
+                f"resting: got 'at_rest_location' with rest_location {self.rest_location!r}; "
+                "allowed: 'at_rest_location' only with rest_location = 'shared' (else no "
+                "step ends there and the human never recovers)"
+            )
+
+    @classmethod
+    def preset(cls, name: str, **fields) -> ConveyorConfig:
+        """A named set of rules, with any field overridden by keyword.
+
+        "spec" is the defaults; "boxpusher" the paper's published code, which at n = 9
+        and 13 also has its planners assume Bernoulli(0.5) arrivals (`p_arrival`).
+        """
+        if name not in PRESETS:
+            raise ValueError(
+                f"preset: got {name!r}; allowed: {', '.join(repr(k) for k in PRESETS)}"
+            )
+        values = dict(PRESETS[name])
+        if name == "boxpusher" and fields.get("n") in _BOXPUSHER_P_ARRIVAL:
+            values["p_arrival"] = _BOXPUSHER_P_ARRIVAL[fields["n"]]
+        values.update(fields)
+        return cls.from_dict(values)
+
+    @property
+    def human_uses_rest(self) -> bool:
+        """Whether the human can be at the shared rest location."""
+        return self.rest_location == "shared"
+
+    @property
+    def robot_uses_rest(self) -> bool:
+        """Whether the robot can be at the shared rest location."""
+        return (
+            self.rest_location == "shared"
+            or self.start == "belt_and_rest"
+            or self.robot_invalid == "to_rest"
+            or self.collision_to == "rest"
+        )
+
+    def rule_differences(self, other: ConveyorConfig | None = None) -> dict[str, tuple]:
+        """{field: (own value, other's)} of the fields on which two configs differ
+        (`other`: the defaults)."""
+        other = ConveyorConfig(n=self.n) if other is None else other
+        return {
+            f.name: (getattr(self, f.name), getattr(other, f.name))
+            for f in fields(self)
+            if getattr(self, f.name) != getattr(other, f.name)
+        }
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
@@ -118,6 +249,8 @@ class ConveyorConfig:
         p[P_ROBOT_ACCURACY] = self.robot_accuracy
         p[P_STEP_COST] = self.step_cost
         p[P_DELIVERY_REWARD] = self.delivery_reward
+        for name, slot in _RULE_SLOTS.items():
+            p[slot] = RULES[name].index(getattr(self, name))
         return p
 
 

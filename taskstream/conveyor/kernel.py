@@ -1,5 +1,9 @@
 """The rules of one step (SPEC.md, "One step, in this order"), compiled, written once.
 
+Where the paper's code follows another rule than its text (BOXPUSHER.md), the rule
+is one small function below whose alternatives sit side by side, chosen by the
+configuration's rule code (`config.RULES`); the step calls the function.
+
 A step is a deterministic function of the state, the joint action and four
 discrete *outcomes*: did the human fail, where did the human land, where did the
 robot land, did a box arrive. `apply_outcome` is that function. The probability
@@ -18,16 +22,23 @@ from numba import njit
 
 from .config import (
     P_ARRIVAL,
+    P_COLLISION_TO,
     P_DELIVERY_REWARD,
     P_FAILURE_DIVISOR,
     P_FATIGUE_RATE,
+    P_HUMAN_FAILURES,
     P_HUMAN_FOLLOW,
     P_LR_BIAS,
     P_MAX_TIREDNESS,
     P_N,
+    P_REST_LOCATION,
     P_REST_RECOVERY,
+    P_RESTING,
     P_ROBOT_ACCURACY,
+    P_ROBOT_INVALID,
     P_STEP_COST,
+    P_TIREDNESS_COUNT,
+    P_TIREDNESS_VALUES,
 )
 from .layout import (
     BELT,
@@ -79,9 +90,63 @@ def can_putdown(pos, has_box, n):
 
 
 @njit(cache=True, inline="always")
-def human_fail_prob(s, p):
+def rest_location(n):
+    """The shared rest location's index (reached only under the authors' rules)."""
+    return n + 3
+
+
+@njit(cache=True, inline="always")
+def can_fail(s, human_action, p):
+    """Whether tiredness can make this human action fail."""
+    if p[P_HUMAN_FAILURES] == 0:
+        return True  # SPEC.md: every action
+    # BOXPUSHER.md: goto_i, goto_drop and a valid putdown; pickup and rest never fail.
+    n = belt_length(p)
+    if human_action <= n + 1:
+        return human_action != n
+    if human_action == n + 2:
+        return can_putdown(s[HUMAN_POS], s[HUMAN_HAS_BOX], n)
+    return False
+
+
+@njit(cache=True, inline="always")
+def human_fail_prob(s, human_action, p):
     """Probability that the human's action has no effect this step."""
+    if not can_fail(s, human_action, p):
+        return 0.0
     return get_tiredness(s) / p[P_FAILURE_DIVISOR]
+
+
+@njit(cache=True, inline="always")
+def rest_destination(pos, n, p):
+    """Where an agent's rest leaves it."""
+    if p[P_REST_LOCATION] == 0:
+        return pos  # SPEC.md: rest keeps the agent where it is
+    return rest_location(n)  # BOXPUSHER.md: rest moves it to the shared location
+
+
+@njit(cache=True, inline="always")
+def is_resting(rest_took_effect, new_pos, n, p):
+    """Whether the human recovers this step."""
+    if p[P_RESTING] == 0:
+        return rest_took_effect  # SPEC.md: a rest action that did not fail
+    return new_pos == rest_location(n)  # BOXPUSHER.md: it ends the step at the rest location
+
+
+@njit(cache=True, inline="always")
+def robot_invalid_destination(pos, n, p):
+    """Where a robot's pickup or putdown whose precondition fails leaves it."""
+    if p[P_ROBOT_INVALID] == 0:
+        return pos  # SPEC.md: no effect
+    return rest_location(n)  # BOXPUSHER.md: sent to the rest location
+
+
+@njit(cache=True, inline="always")
+def collision_destination(n, p):
+    """Where a collision sends the robot."""
+    if p[P_COLLISION_TO] == 0:
+        return n + 2  # SPEC.md: its home
+    return rest_location(n)  # BOXPUSHER.md: the rest location
 
 
 @njit(cache=True, inline="always")
@@ -122,8 +187,14 @@ def robot_dest_prob(target, dest, p):
 
 
 @njit(cache=True, inline="always")
-def tiredness_after(time_since_rest, p):
-    return p[P_MAX_TIREDNESS] * (1.0 - math.exp(-p[P_FATIGUE_RATE] * time_since_rest))
+def tiredness_after(since_rest_before, p):
+    """Tiredness after a step without rest, from the time since rest before the step."""
+    # SPEC.md counts after the step; BOXPUSHER.md the count before it.
+    count = since_rest_before + 1 if p[P_TIREDNESS_COUNT] == 0 else since_rest_before
+    value = p[P_MAX_TIREDNESS] * (1.0 - math.exp(-p[P_FATIGUE_RATE] * count))
+    if p[P_TIREDNESS_VALUES] == 0:
+        return value  # SPEC.md: real
+    return float(round(value))  # BOXPUSHER.md: Python's round, to the nearest integer
 
 
 @njit(cache=True, inline="always")
@@ -143,7 +214,7 @@ def apply_outcome(
     """
     n = belt_length(p)
     drop = n
-    robot_home = n + 2
+    rest_at = rest_location(n)
     pickup = n
     goto_drop = n + 1
     putdown = n + 2
@@ -163,7 +234,7 @@ def apply_outcome(
     events = 0
     taken = np.int64(0)  # bit mask of cells picked up this step
     # 1. The human's outcome, which takes precedence.
-    rested = False
+    rest_took_effect = False
     if human_failed:
         events |= EV_HUMAN_FAILED
     elif human_action < n:
@@ -181,14 +252,15 @@ def apply_outcome(
             packed += 1
             events |= EV_HUMAN_PUTDOWN
     elif human_action == rest:
-        rested = True
+        rest_took_effect = True
+        h_pos = rest_destination(h_pos, n, p)
+    if is_resting(rest_took_effect, h_pos, n, p):
         events |= EV_HUMAN_RESTED
-    if rested:
         tired = max(0.0, tired - p[P_REST_RECOVERY])
         since_rest = 0
     else:
-        since_rest += 1
         tired = tiredness_after(since_rest, p)
+        since_rest += 1
 
     # 2. The robot's tentative outcome, from s alone.
     r_new = r_pos
@@ -200,13 +272,19 @@ def apply_outcome(
         r_new = drop
     elif robot_action == pickup:
         r_picks = can_pickup(r_pos, r_box, belt, n)
+        if not r_picks:
+            r_new = robot_invalid_destination(r_pos, n, p)
     elif robot_action == putdown:
         r_puts = can_putdown(r_pos, r_box, n)
+        if not r_puts:
+            r_new = robot_invalid_destination(r_pos, n, p)
+    elif robot_action == rest:
+        r_new = rest_destination(r_pos, n, p)
 
-    # 3. Collision: only final positions count.
-    if r_new == h_pos:
+    # 3. Collision: only final positions count; both agents may share the rest location.
+    if r_new == h_pos and r_new != rest_at:
         events |= EV_COLLISION
-        r_pos = robot_home
+        r_pos = collision_destination(n, p)
     else:
         r_pos = r_new
         if r_picks:
@@ -268,7 +346,7 @@ def sample_outcome_step(
     random numbers whatever the actions are.
     """
     n = belt_length(p)
-    failed = u_fail < human_fail_prob(s, p)
+    failed = u_fail < human_fail_prob(s, human_action, p)
     h_dest = 0
     if not failed and human_action < n:
         h_dest = _pick_cell(u_human, human_action, p, True)
@@ -308,7 +386,7 @@ def human_outcomes(s, human_action, p, out_failed, out_dest, out_probs):
     outcomes are independent, so a step's probability is the product of the three.
     """
     n = belt_length(p)
-    p_fail = human_fail_prob(s, p)
+    p_fail = human_fail_prob(s, human_action, p)
     count = 0
     if p_fail > 0.0:
         out_failed[0] = 1

@@ -13,6 +13,10 @@ waste steps on them. For either agent in a state:
   one way to stay where it is, which waiting for a box needs.
 
 So a mask is never empty. The preconditions are the kernel's own predicates.
+
+`is_legal` is another, narrower notion, the authors' code's (BOXPUSHER.md): every
+goto and rest always, pickup and putdown only when their precondition holds. Their
+MCTS searches and samples only legal actions.
 """
 
 import numpy as np
@@ -44,6 +48,42 @@ def action_mask(s, agent, p, out):
     out[n + 2] = 1 if can_putdown(pos, has_box, n) else 0
     out[n + 3] = 1
     return out
+
+
+@njit(cache=True, inline="always")
+def is_legal(s, agent, action, p):
+    """Whether `action` is legal for `agent` in row `s` in the authors' sense."""
+    n = np.int64(p[P_N])
+    if agent == ROBOT:
+        pos = s[ROBOT_POS]
+        has_box = s[ROBOT_HAS_BOX]
+    else:
+        pos = s[HUMAN_POS]
+        has_box = s[HUMAN_HAS_BOX]
+    if action == n:
+        return can_pickup(pos, has_box, s[BELT], n)
+    if action == n + 2:
+        return can_putdown(pos, has_box, n)
+    return True
+
+
+@njit(cache=True, inline="always")
+def legal_count(s, agent, p):
+    """How many of `agent`'s n + 4 actions are legal: n + 2, plus pickup or putdown."""
+    n = np.int64(p[P_N])
+    return n + 2 + np.int64(is_legal(s, agent, n, p)) + np.int64(is_legal(s, agent, n + 2, p))
+
+
+@njit(cache=True, inline="always")
+def nth_legal(s, agent, k, p):
+    """The k-th legal action of `agent` (0-based, in index order)."""
+    n = np.int64(p[P_N])
+    for action in range(n + 4):
+        if is_legal(s, agent, action, p):
+            if k == 0:
+                return action
+            k -= 1
+    return n + 3
 
 
 def action_masks(s: np.ndarray, p: np.ndarray) -> np.ndarray:

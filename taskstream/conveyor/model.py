@@ -85,7 +85,7 @@ class ConveyorModel:
 
     # --- the MDP ---------------------------------------------------------------------
     def initial_state(self) -> ConveyorState:
-        return ConveyorState.initial(self.n)
+        return ConveyorState.initial(self.n, self.config.start)
 
     def reward(self, next_state: ConveyorState) -> float:
         """SPEC.md's reward of the step that led to `next_state`."""

@@ -33,7 +33,8 @@ Position = int | str
 @dataclass(frozen=True)
 class HumanState:
     pos: Position = "human_home"
-    """A belt cell 0..n-1, "drop" or "human_home"."""
+    """A belt cell 0..n-1, "drop", "human_home", or "rest" (the authors' shared rest
+    location)."""
     has_box: bool = False
     tiredness: float = 0.0
     """In [0, max_tiredness]; the human fails an action with probability tiredness / 10."""
@@ -43,7 +44,8 @@ class HumanState:
 @dataclass(frozen=True)
 class RobotState:
     pos: Position = "robot_home"
-    """A belt cell 0..n-1, "drop" or "robot_home"."""
+    """A belt cell 0..n-1, "drop", "robot_home", or "rest" (the authors' shared rest
+    location)."""
     has_box: bool = False
 
 
@@ -65,8 +67,13 @@ class ConveyorState:
         return len(self.belt)
 
     @classmethod
-    def initial(cls, n: int) -> ConveyorState:
-        return cls(belt=(0,) * n)
+    def initial(cls, n: int, start: str = "homes") -> ConveyorState:
+        """The state a trial starts in under the `start` rule (a `ConveyorConfig` field)."""
+        if start == "homes":
+            return cls(belt=(0,) * n)
+        if start == "belt_and_rest":
+            return cls(belt=(0,) * n, human=HumanState(pos=0), robot=RobotState(pos="rest"))
+        raise ValueError(f"start: got {start!r}; allowed: 'homes', 'belt_and_rest'")
 
     def to_dict(self) -> dict:
         return {
@@ -141,22 +148,24 @@ def validate_state(state: ConveyorState, config: ConveyorConfig) -> None:
         value = getattr(state, name)
         if not _is_int(value) or value < 0:
             raise ValueError(f"{name}: got {value!r}; allowed: an integer >= 0")
-    for agent, own_home, other_home in (
-        ("human", "human_home", "robot_home"),
-        ("robot", "robot_home", "human_home"),
+    for agent, own_home, uses_rest in (
+        ("human", "human_home", config.human_uses_rest),
+        ("robot", "robot_home", config.robot_uses_rest),
     ):
         part = getattr(state, agent)
         pos = part.pos
-        if pos == other_home or not ((_is_int(pos) and 0 <= pos < n) or pos in ("drop", own_home)):
+        words = ("drop", own_home, "rest") if uses_rest else ("drop", own_home)
+        if not ((_is_int(pos) and 0 <= pos < n) or (isinstance(pos, str) and pos in words)):
             raise ValueError(
-                f"{agent}.pos: got {pos!r}; allowed: a belt cell 0 .. {n - 1}, 'drop' or "
-                f"'{own_home}'"
+                f"{agent}.pos: got {pos!r}; allowed: a belt cell 0 .. {n - 1} or "
+                + ", ".join(repr(w) for w in words)
             )
         if not isinstance(part.has_box, (bool, np.bool_)):
             raise ValueError(f"{agent}.has_box: got {part.has_box!r}; allowed: true or false")
-    if state.human.pos == state.robot.pos:
+    if state.human.pos == state.robot.pos and state.human.pos != "rest":
         raise ValueError(
-            f"human.pos and robot.pos: both {state.human.pos!r}; the agents never share a location"
+            f"human.pos and robot.pos: both {state.human.pos!r}; the agents never share a "
+            "location but the rest location"
         )
     tired = state.human.tiredness
     if (

@@ -25,7 +25,7 @@ the kernel calls. tests/exact checks the grouping against plain enumeration.
 import numpy as np
 from numba import njit
 
-from ..allocators.rules import RANDOM_CELL, greedy_choice, heuristic_choice
+from ..allocators.rules import RANDOM_CELL, rule_choice
 from ..conveyor import kernel
 from ..conveyor.config import P_ARRIVAL
 from ..conveyor.layout import PACKED, STATE_SIZE, row_equals
@@ -113,7 +113,7 @@ def _scratch(n):
 
 
 @njit(cache=True)
-def forward_stage(block, t, p, code_start, code_tsr, code_bits, stamp, out):
+def forward_stage(block, t, p, r_locs, code_start, code_tsr, code_bits, stamp, out):
     """Indices reachable from the states `block` of stage t, under any joint action and
     either arrival; returned sorted. `stamp` [size] int32 marks what stage t+1 has seen;
     `out` is a buffer of length at least `size` (one stage cannot hold more)."""
@@ -124,7 +124,7 @@ def forward_stage(block, t, p, code_start, code_tsr, code_bits, stamp, out):
     nxt = np.zeros(STATE_SIZE, dtype=np.int64)
     found = 0
     for b in range(block.shape[0]):
-        decode_index(block[b], n, code_tsr, code_bits, t, s)
+        decode_index(block[b], n, r_locs, code_tsr, code_bits, t, s)
         _human_table(s, n, p, failed, dest, prob, h_count)
         n_effects = _human_effects(
             s, n, p, failed, dest, h_count, effect_of, rep_action, rep_case, rows, nxt
@@ -139,7 +139,7 @@ def forward_stage(block, t, p, code_start, code_tsr, code_bits, stamp, out):
                             s, nxt, ra, ha, failed[ha, i] == 1, dest[ha, i],
                             r_dest[ra, j], arrived, p,
                         )  # fmt: skip
-                        k = state_index(nxt, n, code_start, code_bits)
+                        k = state_index(nxt, n, r_locs, code_start, code_bits)
                         if k < 0:
                             raise ValueError("a successor's tiredness is not in the table")
                         if stamp[k] != t + 1:
@@ -199,12 +199,14 @@ def backward_stage(
     block,
     t,
     p,
+    r_locs,
     code_start,
     code_tsr,
     code_bits,
     weight,
     fixed_bit,
-    rest_threshold,
+    greedy_rule,
+    heuristic_rule,
     v_next,
     v_cur,
     policy,
@@ -232,7 +234,7 @@ def backward_stage(
     acc = np.zeros((n_joint, N_COLUMNS), dtype=np.float64)
     for b in range(block.shape[0]):
         idx = block[b]
-        decode_index(idx, n, code_tsr, code_bits, t, s)
+        decode_index(idx, n, r_locs, code_tsr, code_bits, t, s)
         _human_table(s, n, p, failed, dest, prob, h_count)
         n_effects = _human_effects(
             s, n, p, failed, dest, h_count, effect_of, rep_action, rep_case, rows, nxt
@@ -253,7 +255,7 @@ def backward_stage(
                             s, nxt, ra, ha, failed[ha, i] == 1, dest[ha, i],
                             r_dest[ra, j], arrived, p,
                         )  # fmt: skip
-                        k = state_index(nxt, n, code_start, code_bits)
+                        k = state_index(nxt, n, r_locs, code_start, code_bits)
                         d = np.float64(nxt[PACKED])
                         gain = d * weight
                         if pb > 0.0:
@@ -283,8 +285,8 @@ def backward_stage(
         row[B_OPTIMAL] = acc[best, B_OPTIMAL]
         row[B_OPTIMAL + 1] = acc[best, B_OPTIMAL + 1]
         _mean_value(acc, B_RANDOM, row)
-        g_robot, g_human = greedy_choice(s, p)
-        h_robot, h_human = heuristic_choice(s, p, rest_threshold)
+        g_robot, g_human = rule_choice(s, p, greedy_rule)
+        h_robot, h_human = rule_choice(s, p, heuristic_rule)
         _rule_value(acc, B_GREEDY, g_robot, g_human, n, row)
         _rule_value(acc, B_HEURISTIC, h_robot, h_human, n, row)
         if with_fixed:

@@ -18,6 +18,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..allocators.rules import RULE_PRESETS, SPEC_GREEDY, SPEC_HEURISTIC, RuleSettings
 from ..conveyor import ConveyorConfig, ConveyorState, make_arrivals
 from ..conveyor.arrivals import PAPER_SEQUENCE, FixedArrivals
 from ..conveyor.state import encode
@@ -68,7 +69,10 @@ class Solution:
     clairvoyant_policy: tuple[np.ndarray, ...] | None = field(repr=False)
     """Like `policy`, the clairvoyant optimum's for the sequence (None without one)."""
     values: dict
-    rest_threshold: float
+    greedy: RuleSettings
+    """The greedy rule whose values were computed."""
+    heuristic: RuleSettings
+    """Likewise for the heuristic."""
     seconds: float
 
     @property
@@ -103,7 +107,8 @@ class Solution:
 
 def estimated_table_states(config: ConveyorConfig) -> int:
     """The value table's length for `config`, the figure MAX_TABLE_STATES bounds."""
-    return table_size(config.n, build_space(config).n_codes)
+    space = build_space(config)
+    return table_size(config.n, space.n_codes, space.human_locations, space.robot_locations)
 
 
 def check_size(config: ConveyorConfig, max_table_states: int = MAX_TABLE_STATES) -> None:
@@ -127,15 +132,17 @@ def solve(
     config: ConveyorConfig,
     sequence=None,
     *,
-    rest_threshold: float = 3.0,
+    greedy: RuleSettings = SPEC_GREEDY,
+    heuristic: RuleSettings = SPEC_HEURISTIC,
     max_table_states: int = MAX_TABLE_STATES,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> Solution:
     """Dynamic programming over the reachable states of `config`'s horizon.
 
     `sequence`: a fixed arrival sequence (0/1 bits, step 1 first, at least horizon long)
-    for the clairvoyant bound and the fixed-sequence values, or None. `rest_threshold`
-    is the heuristic's. `progress(phase, done, total)` is called after every stage.
+    for the clairvoyant bound and the fixed-sequence values, or None. `greedy` and
+    `heuristic` are the variants of the two rules evaluated (SPEC.md's by default).
+    `progress(phase, done, total)` is called after every stage.
     """
     check_size(config, max_table_states)
     bits = None
@@ -148,9 +155,10 @@ def solve(
     space = build_space(config)
     p = config.params()
     horizon = config.horizon
-    s0 = encode(ConveyorState.initial(config.n), config.n)
-    idx0 = state_index(s0, config.n, space.code_start, space.code_bits)
-    tables = (space.code_start, space.code_tsr, space.code_bits)
+    s0 = encode(ConveyorState.initial(config.n, config.start), config.n)
+    idx0 = state_index(s0, config.n, space.robot_locations, space.code_start, space.code_bits)
+    tables = (space.robot_locations, space.code_start, space.code_tsr, space.code_bits)
+    rules = (greedy.vector(), heuristic.vector())
 
     stamp = np.full(space.size, -1, dtype=np.int32)
     buffer = np.empty(space.size, dtype=np.int64)
@@ -172,7 +180,7 @@ def solve(
         clairvoyant[t] = np.empty(len(block), dtype=np.int16)
         bit = -1 if bits is None else bits[t]
         _dp.backward_stage(
-            block, t, p, *tables, weights[t], bit, float(rest_threshold),
+            block, t, p, *tables, weights[t], bit, *rules,
             v_next, v_cur, policy[t], clairvoyant[t],
         )  # fmt: skip
         v_next, v_cur = v_cur, v_next
@@ -196,16 +204,22 @@ def solve(
         policy=tuple(policy),
         clairvoyant_policy=None if bits is None else tuple(clairvoyant),
         values=values,
-        rest_threshold=float(rest_threshold),
+        greedy=greedy,
+        heuristic=heuristic,
         seconds=time.perf_counter() - tic,
     )
 
 
 @lru_cache(maxsize=2)
-def cached_solve(config: ConveyorConfig, sequence: tuple[int, ...] | None) -> Solution:
-    """`solve` with the heuristic's default threshold, kept for the last two questions
-    asked in this process (a solution of n = 5 holds about 50 MB)."""
-    return solve(config, sequence)
+def cached_solve(
+    config: ConveyorConfig,
+    sequence: tuple[int, ...] | None,
+    greedy: RuleSettings = SPEC_GREEDY,
+    heuristic: RuleSettings = SPEC_HEURISTIC,
+) -> Solution:
+    """`solve`, kept for the last two questions asked in this process (a solution of
+    n = 5 holds about 50 MB)."""
+    return solve(config, sequence, greedy=greedy, heuristic=heuristic)
 
 
 def default_sequence(config: ConveyorConfig) -> tuple[int, ...] | None:
@@ -220,10 +234,14 @@ def exact_values(
     config: ConveyorConfig,
     arrivals="paper",
     *,
+    rules: str = "spec",
     progress: Callable[[str, int, int], None] | None = None,
     max_table_states: int = MAX_TABLE_STATES,
 ) -> dict:
     """The exact figures for `config` under `arrivals`, as one JSON-ready dict.
+
+    `rules` names the variant of greedy and heuristic evaluated: "spec" or "boxpusher"
+    (the allocators' presets).
 
     `arrivals`: "paper", "bernoulli", a 0/1 sequence, or an arrival source. Keys:
     v_star (the Bernoulli-optimal policy under Bernoulli arrivals), clairvoyant (the
@@ -240,11 +258,23 @@ def exact_values(
         sequence = tuple(int(b) for b in source.draw(config.horizon))
     else:
         sequence = default_sequence(config)
+    if rules not in RULE_PRESETS:
+        raise ValueError(
+            f"rules: got {rules!r}; allowed: {', '.join(repr(k) for k in RULE_PRESETS)}"
+        )
+    variants = RULE_PRESETS[rules]
     check_size(config, max_table_states)
     if progress is None:
-        solution = cached_solve(config, sequence)
+        solution = cached_solve(config, sequence, variants["greedy"], variants["heuristic"])
     else:
-        solution = solve(config, sequence, progress=progress, max_table_states=max_table_states)
+        solution = solve(
+            config,
+            sequence,
+            greedy=variants["greedy"],
+            heuristic=variants["heuristic"],
+            progress=progress,
+            max_table_states=max_table_states,
+        )
     values = solution.values
     mode = "fixed" if fixed else "bernoulli"
 
@@ -259,6 +289,7 @@ def exact_values(
     return {
         "config": config.to_dict(),
         "arrivals": source.describe(),
+        "rules": rules,
         "sequence": None if sequence is None else "".join(map(str, sequence)),
         "v_star": pair(values["bernoulli"]["optimal"]),
         "clairvoyant": None if clair is None else pair(clair),

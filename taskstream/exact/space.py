@@ -8,9 +8,10 @@ finitely many values: positions, boxes held, the belt's bits, and the human's
 Those pairs are found by running the kernel's own human outcomes (never a copy of the
 fatigue rule) and numbered as *tiredness codes*.
 
-A state's index packs, most significant first: human position (n + 2 values), human
-has_box, tiredness code, robot position (n + 3 values: the location indices 0..n+2),
-robot has_box, the n belt bits. Indices of reachable states are a sparse subset of
+A state's index packs, most significant first: human position (n + 2 values, or n + 4
+when the rules use the shared rest location n + 3), human has_box, tiredness code,
+robot position (n + 3 values: the location indices 0..n+2, or n + 4), robot has_box,
+the n belt bits. Indices of reachable states are a sparse subset of
 0 .. size - 1; arrays indexed by them are dense and allocation-free to look up.
 """
 
@@ -47,6 +48,10 @@ class StateSpace:
 
     n: int
     horizon: int
+    human_locations: int
+    """Location indices the human can take: 0 .. human_locations - 1."""
+    robot_locations: int
+    """Likewise for the robot."""
     code_start: np.ndarray
     """[horizon + 2] int64: the codes with time_since_rest = k are code_start[k] .. [k+1] - 1."""
     code_bits: np.ndarray
@@ -61,14 +66,23 @@ class StateSpace:
     @property
     def size(self) -> int:
         """Length of a dense array over all indices (reachable or not)."""
-        return table_size(self.n, self.n_codes)
+        return table_size(self.n, self.n_codes, self.human_locations, self.robot_locations)
 
     def index(self, state: ConveyorState) -> int:
-        return int(state_index(encode(state, self.n), self.n, self.code_start, self.code_bits))
+        row = encode(state, self.n)
+        return int(state_index(row, self.n, self.robot_locations, self.code_start, self.code_bits))
 
 
-def table_size(n: int, n_codes: int) -> int:
-    return (n + 2) * 2 * n_codes * (n + 3) * 2 * (1 << n)
+def location_counts(config: ConveyorConfig) -> tuple[int, int]:
+    """(human, robot) location counts: the shared rest location (n + 3) widens both."""
+    n = config.n
+    return (n + 4 if config.human_uses_rest else n + 2), (
+        n + 4 if config.robot_uses_rest else n + 3
+    )
+
+
+def table_size(n: int, n_codes: int, human_locations: int, robot_locations: int) -> int:
+    return human_locations * 2 * n_codes * robot_locations * 2 * (1 << n)
 
 
 def build_space(config: ConveyorConfig) -> StateSpace:
@@ -80,7 +94,7 @@ def build_space(config: ConveyorConfig) -> StateSpace:
     """
     n, p = config.n, config.params()
     rest = n + 3
-    s = encode(ConveyorState.initial(n), n)
+    s = encode(ConveyorState.initial(n, config.start), n)
     out = np.empty(STATE_SIZE, dtype=np.int64)
     failed = np.empty(n + 1, dtype=np.int64)
     dest = np.empty(n + 1, dtype=np.int64)
@@ -106,11 +120,11 @@ def build_space(config: ConveyorConfig) -> StateSpace:
     code_tsr = np.array([c[0] for c in codes], dtype=np.int64)
     code_bits = np.array([c[1] for c in codes], dtype=np.int64)
     code_start = np.searchsorted(code_tsr, np.arange(max_tsr + 2)).astype(np.int64)
-    return StateSpace(n, config.horizon, code_start, code_bits, code_tsr)
+    return StateSpace(n, config.horizon, *location_counts(config), code_start, code_bits, code_tsr)
 
 
 @njit(cache=True)
-def state_index(s, n, code_start, code_bits):
+def state_index(s, n, robot_locations, code_start, code_bits):
     """The index of kernel row `s` (packed, missed and time_step ignored), or NOT_IN_SPACE."""
     tsr = s[HUMAN_TIME_SINCE_REST]
     if tsr < 0 or tsr + 1 >= code_start.shape[0]:
@@ -125,20 +139,20 @@ def state_index(s, n, code_start, code_bits):
         return NOT_IN_SPACE
     idx = s[HUMAN_POS] * 2 + s[HUMAN_HAS_BOX]
     idx = idx * code_bits.shape[0] + code
-    idx = (idx * (n + 3) + s[ROBOT_POS]) * 2 + s[ROBOT_HAS_BOX]
+    idx = (idx * robot_locations + s[ROBOT_POS]) * 2 + s[ROBOT_HAS_BOX]
     return (idx << n) | s[BELT]
 
 
 @njit(cache=True)
-def decode_index(idx, n, code_tsr, code_bits, time_step, out):
+def decode_index(idx, n, robot_locations, code_tsr, code_bits, time_step, out):
     """Write into `out` the kernel row of index `idx` at `time_step` (packed, missed 0)."""
     n_codes = code_bits.shape[0]
     out[BELT] = idx & ((np.int64(1) << n) - 1)
     rest = idx >> n
     out[ROBOT_HAS_BOX] = rest % 2
     rest //= 2
-    out[ROBOT_POS] = rest % (n + 3)
-    rest //= n + 3
+    out[ROBOT_POS] = rest % robot_locations
+    rest //= robot_locations
     code = rest % n_codes
     rest //= n_codes
     out[HUMAN_HAS_BOX] = rest % 2

@@ -25,7 +25,13 @@ class Fixed(Allocator):
 
 def test_the_paper_allocators_are_registered():
     assert {"random", "greedy", "heuristic"} <= set(registered_names())
-    assert allocator_options("heuristic") == {"rest_threshold": 3.0}
+    assert allocator_options("heuristic") == {
+        "target": "next_step_cell",
+        "entry_box": False,
+        "robot_seeks_box": True,
+        "robot_fallback": "random_cell",
+        "rest_threshold": 3.0,
+    }
     assert allocator_options("random") == {}
 
 

@@ -102,8 +102,9 @@ def test_dict_round_trip_and_unknown_keys():
         ConveyorConfig.from_dict({"n": 3, "lr_bias": 3})
 
 
-def test_params_vector_carries_every_field_but_horizon():
-    c = ConveyorConfig(
+def test_params_vector_carries_every_field_but_horizon_and_start():
+    c = ConveyorConfig.preset(
+        "boxpusher",
         n=7,
         lr_bias=3,
         p_arrival=0.25,
@@ -131,6 +132,14 @@ def test_params_vector_carries_every_field_but_horizon():
         m.P_ROBOT_ACCURACY: 0.7,
         m.P_STEP_COST: 1.5,
         m.P_DELIVERY_REWARD: 8.0,
+        # Rule codes: the authors' choice is the second of each field's choices.
+        m.P_REST_LOCATION: 1,
+        m.P_RESTING: 1,
+        m.P_TIREDNESS_VALUES: 1,
+        m.P_TIREDNESS_COUNT: 1,
+        m.P_HUMAN_FAILURES: 1,
+        m.P_ROBOT_INVALID: 1,
+        m.P_COLLISION_TO: 1,
     }
     assert len(expected) == config_module.N_PARAMS
     for slot, value in expected.items():

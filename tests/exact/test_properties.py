@@ -106,7 +106,7 @@ def test_grouped_human_outcomes_give_the_same_successors():
     space = solution.space
     for t in (3, 8, 11):
         for idx in rng.choice(solution.stages[t], 40):
-            decode_index(idx, n, space.code_tsr, space.code_bits, t, s)
+            decode_index(idx, n, space.robot_locations, space.code_tsr, space.code_bits, t, s)
             _human_table(s, n, p, failed, dest, prob, counts)
             _human_effects(s, n, p, failed, dest, counts, effect_of, rep_a, rep_c, rows, a)
             for ha in range(width):

@@ -85,7 +85,7 @@ MISTAKES = [
         ("rest_threshold = 2.5", "rest_threshold = 2.5, patience = 3"),
         "rest_threshold",
         "allocator[2].options.patience: allocator 'heuristic': unknown option(s) patience; "
-        "allowed: rest_threshold",
+        "allowed: target, entry_box, robot_seeks_box, robot_fallback, rest_threshold",
     ),
     (
         ("rest_threshold = 2.5", 'rest_threshold = "high"'),
@@ -111,7 +111,7 @@ MISTAKES = [
     (
         ('arrivals = "paper"', 'arrivals = "sometimes"'),
         "sometimes",
-        "scenario[0].arrivals: got 'sometimes'; allowed: 'paper', 'bernoulli'",
+        "scenario[0].arrivals: got 'sometimes'; allowed: 'paper', 'boxpusher', 'bernoulli'",
     ),
     (
         ('paper = "greedy"', 'paper = "mcts"'),
