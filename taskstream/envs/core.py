@@ -14,6 +14,8 @@ after `source.draw(horizon, rng)`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 from gymnasium import spaces
 
@@ -32,9 +34,26 @@ from ..conveyor.layout import (
     get_tiredness,
 )
 from ..conveyor.masks import action_masks
+from ..conveyor.state import validate_state
 from .frame import draw_frame
 
 RENDER_MODES = ("ansi", "rgb_array")
+#: The keys `reset(options=...)` accepts.
+RESET_OPTIONS = ("state",)
+#: The global state vector's fields, in order (the observation's keys; the belt's n bits).
+STATE_KEYS = (
+    "belt",
+    "human_pos",
+    "human_has_box",
+    "human_tiredness",
+    "human_time_since_rest",
+    "human_lr_bias",
+    "robot_pos",
+    "robot_has_box",
+    "packed",
+    "missed",
+    "time_step",
+)
 
 
 def make_config(fields: dict) -> ConveyorConfig:
@@ -67,6 +86,90 @@ def observation_space(config: ConveyorConfig) -> spaces.Dict:
     )
 
 
+def state_space(config: ConveyorConfig) -> spaces.Box:
+    """The global state as one float64 vector [n + 10], the fields of STATE_KEYS in order.
+
+    Each entry's bounds are those of its observation space, so the two never disagree.
+    """
+    lows: list[float] = []
+    highs: list[float] = []
+    observed = observation_space(config)
+    for key in STATE_KEYS:
+        space = observed[key]
+        if isinstance(space, spaces.MultiBinary):
+            lows += [0.0] * int(np.prod(space.n))
+            highs += [1.0] * int(np.prod(space.n))
+        elif isinstance(space, spaces.Discrete):
+            lows.append(float(space.start))
+            highs.append(float(space.start + space.n - 1))
+        else:
+            lows += space.low.ravel().tolist()
+            highs += space.high.ravel().tolist()
+    return spaces.Box(np.array(lows), np.array(highs), dtype=np.float64)
+
+
+def start_state(
+    options, config: ConveyorConfig, ignored: tuple[str, ...] = ()
+) -> ConveyorState | None:
+    """The state `reset(options=...)` asks for, validated; None for the scenario's start.
+
+    `options["state"]` is a state's JSON object (`ConveyorState.to_dict()`) or a
+    `ConveyorState`. A bad one is a ValueError naming the field; so is a key other
+    than "state", unless it is one of `ignored`.
+    """
+    if options is None:
+        return None
+    if not isinstance(options, Mapping):
+        raise ValueError(f"options: got {options!r}; allowed: None or a dict with key 'state'")
+    unknown = sorted(set(options) - set(RESET_OPTIONS) - set(ignored), key=str)
+    if unknown:
+        raise ValueError(
+            f"options: unknown key(s) {', '.join(map(repr, unknown))}; allowed: 'state' "
+            "(a state as ConveyorState.to_dict() gives it, or a ConveyorState)"
+        )
+    data = options.get("state")
+    if data is None:
+        return None
+    try:
+        if isinstance(data, ConveyorState):
+            validate_state(data, config)
+            state = data
+        else:
+            state = ConveyorState.from_dict(data, config)
+        _check_within_horizon(state, config.horizon)
+    except ValueError as err:
+        raise ValueError(f"options['state']: {err}") from None
+    return state
+
+
+def _check_within_horizon(state: ConveyorState, horizon: int) -> None:
+    """A start state must leave a step to take and be reachable in its time_step steps,
+    so that every later observation stays inside the observation space."""
+    t = state.time_step
+    if t >= horizon:
+        raise ValueError(
+            f"time_step: got {t}; allowed: 0 .. {horizon - 1} (a step must remain before "
+            f"the horizon, {horizon})"
+        )
+    if state.human.time_since_rest > t:
+        raise ValueError(
+            f"human.time_since_rest: got {state.human.time_since_rest}; allowed: 0 .. "
+            f"time_step ({t}), as it grows by at most one a step"
+        )
+    seen = (
+        state.packed
+        + state.missed
+        + sum(state.belt)
+        + int(state.human.has_box)
+        + int(state.robot.has_box)
+    )
+    if seen > t:
+        raise ValueError(
+            f"packed + missed + boxes on the belt + boxes held: got {seen}; allowed: at most "
+            f"time_step ({t}), as at most one box arrives a step"
+        )
+
+
 class EpisodeCore:
     """One configuration's episode: reset, step, observe, draw."""
 
@@ -83,9 +186,11 @@ class EpisodeCore:
         self._next = np.empty_like(self.row)
         self.arrival_bits = np.zeros(self.horizon, dtype=np.int64)
 
-    def reset(self, rng: np.random.Generator) -> None:
-        self.row = self.model.encode(self.model.initial_state())
+    def reset(self, rng: np.random.Generator, start: ConveyorState | None = None) -> None:
+        """Draw the episode's arrival bits, then start from `start` (default: the
+        scenario's initial state); step t + 1 uses bit t whatever the start."""
         self.arrival_bits = self.source.draw(self.horizon, rng)
+        self.row = self.model.encode(self.model.initial_state() if start is None else start)
 
     @property
     def time_step(self) -> int:
@@ -128,6 +233,13 @@ class EpisodeCore:
             "robot_pos": np.int64(s[ROBOT_POS]),
             "time_step": np.int64(s[TIME_STEP]),
         }
+
+    def global_state(self) -> np.ndarray:
+        """The current state as the float64 vector of `state_space` (STATE_KEYS in order)."""
+        observed = self.observation()
+        return np.concatenate(
+            [np.asarray(observed[key], dtype=np.float64).ravel() for key in STATE_KEYS]
+        )
 
     def masks(self) -> np.ndarray:
         """int8 [2, n + 4]: row 0 the robot's useful actions, row 1 the human's."""

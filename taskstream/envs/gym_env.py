@@ -7,7 +7,14 @@ from typing import Any
 import gymnasium as gym
 from gymnasium import spaces
 
-from .core import RENDER_MODES, EpisodeCore, check_render_mode, make_config, observation_space
+from .core import (
+    RENDER_MODES,
+    EpisodeCore,
+    check_render_mode,
+    make_config,
+    observation_space,
+    start_state,
+)
 
 
 class ConveyorEnv(gym.Env):
@@ -66,7 +73,10 @@ class ConveyorEnv(gym.Env):
     ## Starting State
 
     Both agents at their homes, empty-handed, the human rested (tiredness 0), the
-    belt empty, counters 0. `reset` also draws the episode's arrivals.
+    belt empty, counters 0; or the state `reset(options={"state": ...})` gives, in
+    the JSON shape of `ConveyorState.to_dict()` (or a `ConveyorState`), validated:
+    a bad one is a ValueError naming the field. `reset` also draws the episode's
+    arrivals; step t + 1 uses the arrival bit of step t + 1 whatever the start.
 
     ## Episode End
 
@@ -111,8 +121,10 @@ class ConveyorEnv(gym.Env):
         return self.core.state
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode: at the scenario's start, or at `options["state"]`."""
+        start = start_state(options, self.config)
         super().reset(seed=seed)
-        self.core.reset(self.np_random)
+        self.core.reset(self.np_random, start)
         return self.core.observation(), self._info()
 
     def step(self, action):

@@ -10,9 +10,21 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from ..conveyor.masks import HUMAN, ROBOT
-from .core import RENDER_MODES, EpisodeCore, check_render_mode, make_config, observation_space
+from .core import (
+    RENDER_MODES,
+    STATE_KEYS,
+    EpisodeCore,
+    check_render_mode,
+    make_config,
+    observation_space,
+    start_state,
+    state_space,
+)
 
 AGENTS = ("robot", "human")
+#: reset() option keys accepted and ignored: PettingZoo's parallel_api_test checks that
+#: reset takes options by passing {"options": 1}. Any other unknown key is a ValueError.
+IGNORED_RESET_OPTIONS = ("options",)
 _ROW = {"robot": ROBOT, "human": HUMAN}
 
 
@@ -30,6 +42,13 @@ class ConveyorParallelEnv(ParallelEnv):
       do what they are named for (`taskstream.conveyor.masks`; rest always);
     - reward SPEC.md's r_t, the same for both; `terminations` always False,
       `truncations` True after `horizon` steps, when both agents leave `agents`.
+
+    `state()` is the global state, one float64 vector in `state_space` (a `Box`):
+    the fields of `STATE_KEYS` in order, the belt's n bits first, then human_pos,
+    human_has_box, human_tiredness, human_time_since_rest, human_lr_bias, robot_pos,
+    robot_has_box, packed, missed, time_step (n + 10 entries, the observation's
+    values). `reset(options={"state": ...})` starts from a given state, as for
+    `ConveyorEnv`.
 
     Keyword arguments: `render_mode` ("ansi" or "rgb_array"), `arrivals` and the
     `ConveyorConfig` fields, as for `ConveyorEnv`. Every draw comes from
@@ -53,14 +72,14 @@ class ConveyorParallelEnv(ParallelEnv):
         n = self.config.n
         self.possible_agents = list(AGENTS)
         self.agents: list[str] = []
-        state_space = observation_space(self.config)
+        observed = observation_space(self.config)
         self._observation_spaces = {
-            agent: spaces.Dict(
-                {"action_mask": spaces.MultiBinary(n + 4), "observation": state_space}
-            )
+            agent: spaces.Dict({"action_mask": spaces.MultiBinary(n + 4), "observation": observed})
             for agent in AGENTS
         }
         self._action_spaces = {agent: spaces.Discrete(n + 4) for agent in AGENTS}
+        self.state_space = state_space(self.config)
+        self.state_keys = STATE_KEYS
         self.np_random: np.random.Generator | None = None
         self.np_random_seed: int | None = None
 
@@ -76,10 +95,12 @@ class ConveyorParallelEnv(ParallelEnv):
         return self.core.state
 
     def reset(self, seed: int | None = None, options: dict | None = None):
-        """Start an episode; a seed reseeds `np_random`, else the generator runs on."""
+        """Start an episode, at the scenario's start or at `options["state"]`; a seed
+        reseeds `np_random`, else the generator runs on."""
+        start = start_state(options, self.config, IGNORED_RESET_OPTIONS)
         if seed is not None or self.np_random is None:
             self.np_random, self.np_random_seed = seeding.np_random(seed)
-        self.core.reset(self.np_random)
+        self.core.reset(self.np_random, start)
         self.agents = list(AGENTS)
         return self._observations(), {agent: {} for agent in AGENTS}
 
@@ -102,6 +123,10 @@ class ConveyorParallelEnv(ParallelEnv):
         if done:
             self.agents = []
         return observations, rewards, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        """The global state: float64 [n + 10] in `state_space`, fields as `state_keys`."""
+        return self.core.global_state()
 
     def render(self):
         if self.render_mode is None:

@@ -14,6 +14,11 @@ from taskstream.conveyor.actions import location_index  # noqa: E402
 from taskstream.conveyor.masks import action_masks  # noqa: E402
 from taskstream.envs import ENV_ID, ConveyorEnv  # noqa: E402
 from taskstream.envs import frame as frames  # noqa: E402
+from tests.envs.start_states import (  # noqa: E402
+    bad_states,
+    model_trajectory_from,
+    reachable_state,
+)
 
 CONFIGS = [
     {},
@@ -193,3 +198,54 @@ def test_render_rgb_array_draws_boxes_and_agents():
     robot_col = state.robot.pos if isinstance(state.robot.pos, int) else 3
     robot_row = 1 if isinstance(state.robot.pos, int) else 3
     assert tuple(frame[robot_row * c + c // 2, robot_col * c + 3 * c // 4]) == frames.ROBOT
+
+
+@pytest.mark.parametrize(("kwargs", "steps"), [({}, 7), ({"n": 9, "lr_bias": 4}, 12)])
+def test_reset_from_a_state_follows_the_model_from_that_state(kwargs, steps):
+    config = ConveyorConfig(**kwargs)
+    start = reachable_state(config, steps, seed=3)
+    env = ConveyorEnv(arrivals="paper", **kwargs)
+    obs, info = env.reset(seed=5, options={"state": start})
+    assert env.conveyor_state.to_dict() == start
+    assert obs in env.observation_space and obs["time_step"] == steps
+    actions = _actions(config.n, config.horizon - steps, seed=8)
+    states, rewards, truncations = [], [], []
+    for action in actions:
+        obs, reward, _, truncated, _ = env.step(action)
+        assert obs in env.observation_space
+        states.append(env.conveyor_state)
+        rewards.append(reward)
+        truncations.append(truncated)
+    want_states, want_rewards = model_trajectory_from(config, "paper", start, actions, seed=5)
+    assert states == want_states
+    assert rewards == want_rewards
+    assert truncations == [False] * (len(actions) - 1) + [True]
+
+
+def test_reset_from_a_state_object_and_back_to_the_start():
+    env = ConveyorEnv(arrivals="bernoulli")
+    model = ConveyorModel()
+    start = model.state_from_dict(reachable_state(model.config, 4))
+    env.reset(seed=1, options={"state": start})
+    assert env.conveyor_state == start
+    for options in (None, {}, {"state": None}):
+        env.reset(seed=1, options=options)
+        assert env.conveyor_state == model.initial_state()
+
+
+def test_reset_rejects_bad_states_naming_the_field():
+    env = ConveyorEnv()
+    good = reachable_state(env.config, 6, seed=2)
+    env.reset(seed=0, options={"state": good})
+    for bad, field in bad_states(good, env.config.horizon):
+        with pytest.raises(ValueError, match=r"^options\['state'\]: " + field) as err:
+            env.reset(seed=0, options={"state": bad})
+        assert "\n" not in str(err.value)
+
+
+def test_reset_rejects_unknown_option_keys_naming_them():
+    env = ConveyorEnv()
+    with pytest.raises(ValueError, match=r"unknown key\(s\) 'start'; allowed: 'state'"):
+        env.reset(options={"start": {}})
+    with pytest.raises(ValueError, match="allowed: None or a dict"):
+        env.reset(options=["state"])

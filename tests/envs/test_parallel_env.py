@@ -8,9 +8,14 @@ import pytest
 pytest.importorskip("pettingzoo")
 
 from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
+from pettingzoo.test.state_test import test_parallel_env as state_api_test  # noqa: E402
+from pettingzoo.test.state_test import test_state_space as state_space_test  # noqa: E402
 
+from taskstream.conveyor import ConveyorConfig  # noqa: E402
+from taskstream.conveyor.actions import location_index  # noqa: E402
 from taskstream.conveyor.masks import HUMAN, ROBOT, action_masks  # noqa: E402
 from taskstream.envs import ConveyorEnv, ConveyorParallelEnv  # noqa: E402
+from tests.envs.start_states import bad_states, reachable_state  # noqa: E402
 
 CONFIGS = [{}, {"n": 1, "horizon": 6, "arrivals": "paper"}, {"n": 9, "lr_bias": 4}]
 
@@ -96,3 +101,68 @@ def test_render_modes():
     env = ConveyorParallelEnv(render_mode="rgb_array", n=3)
     env.reset(seed=0)
     assert env.render().shape == (128, 96, 3)
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"n": 9, "lr_bias": 4}])
+def test_state_passes_pettingzoos_state_tests_without_warnings(kwargs):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        state_space_test(ConveyorParallelEnv(**kwargs))
+        state_api_test(ConveyorParallelEnv(**kwargs))
+    assert [str(w.message) for w in caught] == []
+
+
+def test_state_is_the_documented_vector_at_every_step():
+    env = ConveyorParallelEnv(n=6, lr_bias=2, arrivals="paper")
+    env.reset(seed=2)
+    assert env.state_space.shape == (6 + 10,)
+    rng = np.random.default_rng(5)
+    while True:
+        vector, state = env.state(), env.conveyor_state
+        assert vector in env.state_space and vector.dtype == np.float64
+        human, robot = state.human, state.robot
+        want = [
+            *state.belt,
+            location_index(human.pos, 6),
+            human.has_box,
+            human.tiredness,
+            human.time_since_rest,
+            2,
+            location_index(robot.pos, 6),
+            robot.has_box,
+            state.packed,
+            state.missed,
+            state.time_step,
+        ]
+        assert vector.tolist() == want
+        if not env.agents:
+            break
+        env.step({agent: int(rng.integers(10)) for agent in env.agents})
+
+
+def test_reset_from_a_state_gives_the_gymnasium_envs_trajectory():
+    start = reachable_state(ConveyorConfig(), 9, seed=4)
+    actions = np.random.default_rng(6).integers(9, size=(21, 2))
+    par, gym_env = ConveyorParallelEnv(), ConveyorEnv()
+    observations, _ = par.reset(seed=13, options={"state": start})
+    assert par.conveyor_state.to_dict() == start
+    gym_env.reset(seed=13, options={"state": start})
+    for ra, ha in actions:
+        observations, rewards, _, truncations, _ = par.step({"robot": int(ra), "human": int(ha)})
+        obs, reward, _, truncated, _ = gym_env.step((ra, ha))
+        assert rewards == {"robot": reward, "human": reward}
+        assert truncations == {"robot": truncated, "human": truncated}
+        assert all(np.array_equal(observations["human"]["observation"][k], obs[k]) for k in obs)
+    assert par.agents == [] and par.conveyor_state == gym_env.conveyor_state
+
+
+def test_reset_rejects_bad_states_and_unknown_option_keys():
+    env = ConveyorParallelEnv()
+    good = reachable_state(env.config, 5, seed=1)
+    for bad, field in bad_states(good, env.config.horizon):
+        with pytest.raises(ValueError, match=r"^options\['state'\]: " + field):
+            env.reset(seed=0, options={"state": bad})
+    with pytest.raises(ValueError, match=r"unknown key\(s\) 'seed'; allowed: 'state'"):
+        env.reset(options={"seed": 3})
+    env.reset(options={"options": 1})  # PettingZoo's own API test passes this; it is ignored
+    assert env.conveyor_state == ConveyorEnv().conveyor_state
