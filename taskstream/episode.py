@@ -35,6 +35,8 @@ class TrialRecord:
 
     total_reward: float
     packed: int
+    packed_before_last: int
+    """Packed before the last step: what the paper's tables report as "total packed"."""
     missed: int
     arrived: int
     collisions: int
@@ -99,9 +101,11 @@ def run_episode(
     counts = dict(arrived=0, collisions=0, human_failures=0, human_rests=0, robot_rests=0)
     deliveries = []
     steps = []
+    packed_before_last = 0
     thinking = 0.0
     rest = model.n + 3
     for t in range(horizon):
+        packed_before_last = state.packed
         tic = time.perf_counter()
         joint = allocator.act(state)
         thinking += time.perf_counter() - tic
@@ -128,6 +132,7 @@ def run_episode(
     return TrialRecord(
         total_reward=total,
         packed=state.packed - (0 if start is None else start.packed),
+        packed_before_last=packed_before_last - (0 if start is None else start.packed),
         missed=state.missed - (0 if start is None else start.missed),
         steps=horizon,
         seed=seed,

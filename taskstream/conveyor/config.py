@@ -207,6 +207,11 @@ class ConveyorConfig:
             or self.collision_to == "rest"
         )
 
+    @property
+    def n_locations(self) -> int:
+        """Location indices in use: cells, drop, two homes, and the rest location if any."""
+        return self.n + 4 if self.robot_uses_rest else self.n + 3
+
     def rule_differences(self, other: ConveyorConfig | None = None) -> dict[str, tuple]:
         """{field: (own value, other's)} of the fields on which two configs differ
         (`other`: the defaults)."""

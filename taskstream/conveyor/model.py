@@ -136,7 +136,7 @@ class ConveyorModel:
         )
 
     def render(self, state: ConveyorState) -> str:
-        return render(state)
+        return render(state, show_rest=self.config.robot_uses_rest)
 
 
 def _arrival_code(arrival: int | None) -> int:

@@ -2,30 +2,38 @@
 
 Row 0 is the belt (cell j at column j), row 1 the pickup locations, row 3 the
 human's home (column 0), the drop-off (column n // 2) and the robot's home
-(column n - 1). Boxes are X, the human H, the robot R; a * marks a carried box.
+(column n - 1); the authors' shared rest location, where the rules have one, is
+z at column n - 2 of row 3. Boxes are X, the human H, the robot R; a * marks a
+carried box.
 """
 
 from __future__ import annotations
 
 from .state import ConveyorState
 
-LEGEND = "X box   H human   R robot   * carrying   D drop-off   h/r homes of H/R"
+LEGEND = "X box   H human   R robot   * carrying   D drop-off   h/r homes of H/R   z rest"
 
 
 def grid_position(location: int | str, n: int) -> tuple[int, int]:
     """(column, row) of a location on the drawing grid."""
     if isinstance(location, int):
         return location, 1
-    return {"human_home": (0, 3), "drop": (n // 2, 3), "robot_home": (n - 1, 3)}[location]
+    places = {"human_home": (0, 3), "drop": (n // 2, 3), "robot_home": (n - 1, 3)}
+    places["rest"] = (max(0, n - 2), 3)
+    return places[location]
 
 
-def render(state: ConveyorState) -> str:
+def render(state: ConveyorState, show_rest: bool = False) -> str:
+    """The picture; `show_rest` draws the shared rest location even when it is empty."""
     n = state.n
     cells: dict[tuple[int, int], str] = {}
     for j, box in enumerate(state.belt):
         cells[(j, 0)] = "X" if box else "."
         cells[(j, 1)] = "_"
-    for location, mark in (("human_home", "h"), ("drop", "D"), ("robot_home", "r")):
+    marks = [("human_home", "h"), ("drop", "D"), ("robot_home", "r")]
+    if show_rest or "rest" in (state.human.pos, state.robot.pos):
+        marks.append(("rest", "z"))
+    for location, mark in marks:
         key = grid_position(location, n)
         cells[key] = cells.get(key, "") + mark
     for agent, letter in ((state.human, "H"), (state.robot, "R")):

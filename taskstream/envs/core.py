@@ -65,7 +65,8 @@ def observation_space(config: ConveyorConfig) -> spaces.Dict:
     """The whole SPEC.md state as a Dict space (keys documented in docs/envs.md).
 
     Positions use the kernel's location indices (cells 0..n-1, drop n, human home
-    n+1, robot home n+2). Counters are bounded by the horizon: each grows by at most
+    n+1, robot home n+2, and the shared rest location n+3 under rules that have it).
+    Counters are bounded by the horizon: each grows by at most
     one a step from 0.
     """
     n, horizon = config.n, config.horizon
@@ -74,13 +75,13 @@ def observation_space(config: ConveyorConfig) -> spaces.Dict:
             "belt": spaces.MultiBinary(n),
             "human_has_box": spaces.Discrete(2),
             "human_lr_bias": spaces.Discrete(n),
-            "human_pos": spaces.Discrete(n + 3),
+            "human_pos": spaces.Discrete(config.n_locations),
             "human_tiredness": spaces.Box(0.0, config.max_tiredness, shape=(1,), dtype=np.float64),
             "human_time_since_rest": spaces.Discrete(horizon + 1),
             "missed": spaces.Discrete(horizon + 1),
             "packed": spaces.Discrete(horizon + 1),
             "robot_has_box": spaces.Discrete(2),
-            "robot_pos": spaces.Discrete(n + 3),
+            "robot_pos": spaces.Discrete(config.n_locations),
             "time_step": spaces.Discrete(horizon + 1),
         }
     )
@@ -249,7 +250,7 @@ class EpisodeCore:
         if mode == "ansi":
             return self.model.render(self.state)
         if mode == "rgb_array":
-            return draw_frame(self.state, self.config.max_tiredness)
+            return draw_frame(self.state, self.config.max_tiredness, self.config.robot_uses_rest)
         return None
 
 

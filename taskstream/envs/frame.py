@@ -3,7 +3,8 @@
 The grid has n columns and 4 rows of `CELL` pixels: row 0 the belt (a box is a
 brown square on a dark cell), row 1 the pickup locations, row 2 a bar showing the
 human's tiredness (full width = max_tiredness), row 3 the floor with the drop-off
-(green) at column n // 2 and the homes (tinted halves) at columns 0 and n - 1.
+(green) at column n // 2, the homes (tinted halves) at columns 0 and n - 1, and,
+under the authors' rules, the shared rest location (violet) at column n - 2.
 The human is drawn in the left half of its square (blue), the robot in the right
 half (red), so the two never hide each other even where grid squares coincide
 (small n); a carried box is a brown square inside the agent.
@@ -28,6 +29,7 @@ HUMAN = (40, 90, 200)
 HUMAN_HOME = (185, 205, 240)
 ROBOT = (200, 50, 40)
 ROBOT_HOME = (240, 190, 180)
+REST = (205, 185, 235)
 TIRED_BACK = (225, 225, 225)
 TIRED = (235, 145, 40)
 
@@ -38,8 +40,9 @@ def _fill(frame, col, row, color, x0=0, x1=CELL, y0=0, y1=CELL):
     frame[top + y0 : top + y1, left + x0 : left + x1] = color
 
 
-def draw_frame(state: ConveyorState, max_tiredness: float) -> np.ndarray:
-    """The frame of `state`: uint8 array [4 * CELL, n * CELL, 3]."""
+def draw_frame(state: ConveyorState, max_tiredness: float, show_rest: bool = False) -> np.ndarray:
+    """The frame of `state`: uint8 array [4 * CELL, n * CELL, 3]; `show_rest` draws the
+    shared rest location."""
     n = state.n
     frame = np.empty((ROWS * CELL, n * CELL, 3), dtype=np.uint8)
     frame[:] = BACKGROUND
@@ -59,6 +62,9 @@ def draw_frame(state: ConveyorState, max_tiredness: float) -> np.ndarray:
     ):
         col, row = grid_position(location, n)
         _fill(frame, col, row, color, x0, x1, CELL - 3 * gap, CELL - gap)
+    if show_rest or "rest" in (state.human.pos, state.robot.pos):
+        col, row = grid_position("rest", n)
+        _fill(frame, col, row, REST, gap, CELL - gap, gap, 3 * gap)
 
     bar_top = 2 * CELL + CELL // 3
     bar_bottom = 2 * CELL + 2 * CELL // 3

@@ -52,6 +52,7 @@ METRICS = tuple(
     in (
         "total_reward",
         "packed",
+        "packed_before_last",
         "missed",
         "arrived",
         "collisions",
