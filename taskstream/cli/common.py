@@ -17,6 +17,7 @@ from ..allocators import (
     registered_names,
 )
 from ..conveyor import ConveyorConfig, ConveyorModel
+from ..conveyor.config import PRESETS, RULES
 
 
 class CliError(Exception):
@@ -28,21 +29,33 @@ def _flag(name: str) -> str:
 
 
 def add_scenario_flags(parser: argparse.ArgumentParser) -> None:
-    group = parser.add_argument_group("scenario (SPEC.md's defaults)")
+    group = parser.add_argument_group("scenario (defaults: docs/scenario.md)")
+    group.add_argument(
+        "--preset",
+        default=None,
+        help="a named set of rules and allocator options: "
+        + ", ".join(repr(k) for k in PRESETS)
+        + " ('boxpusher': the paper's published code); the flags below override it",
+    )
     for f in dataclasses.fields(ConveyorConfig):
+        if f.name in RULES:
+            kind, metavar = _choice_parser(f.name), "|".join(RULES[f.name])
+        else:
+            kind = _number_parser(int if f.type in ("int", int) else float)
+            metavar = f.type.upper() if isinstance(f.type, str) else "X"
         group.add_argument(
             _flag(f.name),
             dest=f"scenario_{f.name}",
-            type=_number_parser(int if f.type in ("int", int) else float),
+            type=kind,
             default=None,
-            metavar=f.type.upper() if isinstance(f.type, str) else "X",
+            metavar=metavar,
             help=f"{f.metadata.get('help', '')} (default {f.default})",
         )
     group.add_argument(
         "--arrivals",
         default="paper",
-        help="'paper' (SPEC.md's fixed sequence), 'bernoulli' (p-arrival each step), "
-        "or a 0/1 string such as 1101... (default paper)",
+        help="'paper' (the paper's text's fixed sequence), 'boxpusher' (the paper's code's), "
+        "'bernoulli' (p-arrival each step), or a 0/1 string such as 1101... (default paper)",
     )
 
 
@@ -52,11 +65,14 @@ def scenario_from_args(args: argparse.Namespace) -> ConveyorConfig:
         for f in dataclasses.fields(ConveyorConfig)
         if getattr(args, f"scenario_{f.name}") is not None
     }
+    preset = getattr(args, "preset", None)
     try:
+        if preset is not None:
+            return ConveyorConfig.preset(preset, **values)
         return ConveyorConfig(**values)
     except ValueError as err:
         field_name, _, reason = str(err).partition(": ")
-        if field_name in ConveyorConfig.field_names():
+        if field_name in ConveyorConfig.field_names() or field_name == "preset":
             raise CliError(f"{_flag(field_name)}: {reason}") from None
         raise CliError(str(err)) from None
 
@@ -70,6 +86,17 @@ def _number_parser(kind: type):
             raise argparse.ArgumentTypeError(f"got {text!r}; allowed: {what}") from None
 
     parse.__name__ = kind.__name__
+    return parse
+
+
+def _choice_parser(name: str):
+    def parse(text: str):
+        if text not in RULES[name]:
+            allowed = ", ".join(RULES[name])
+            raise argparse.ArgumentTypeError(f"got {text!r}; allowed: {allowed}")
+        return text
+
+    parse.__name__ = name
     return parse
 
 
@@ -135,15 +162,16 @@ def allocator_from_args(args: argparse.Namespace, model: ConveyorModel, seed: in
         for key, value in vars(args).items()
         if key.startswith("option_") and value is not None
     }
+    preset = getattr(args, "preset", None)
     try:
-        return make_allocator(args.allocator, model, seed=seed, **options)
+        return make_allocator(args.allocator, model, seed=seed, preset=preset, **options)
     except ValueError as err:
         name, _, reason = str(err).partition(": ")
         if name in options:
             flag = getattr(args, "allocator_flags", {}).get(name, _flag(name))
             raise CliError(f"{flag}: {reason}") from None
-        if name in ConveyorConfig.field_names():  # the allocator's limit on the scenario
-            raise CliError(f"{_flag(name)}: {reason}") from None
+        if name in ConveyorConfig.field_names() or name == "preset":
+            raise CliError(f"{_flag(name)}: {reason}") from None  # a limit on the scenario
         raise CliError(str(err)) from None
 
 

@@ -12,6 +12,7 @@ import hashlib
 import json
 from pathlib import Path
 
+from ..allocators import allocator_presets
 from ..conveyor import ConveyorModel
 from ..experiments import ResultsMismatchError, ResultStore, run_experiment
 from ..experiments.report import cells_of
@@ -73,13 +74,13 @@ def build_spec(args: argparse.Namespace) -> ExperimentSpec:
         raise CliError(f"--trials: got {args.trials}; allowed: an integer >= 1")
     config = scenario_from_args(args)
     allocator = allocator_from_args(args, ConveyorModel(config), args.seed)  # checks options
-    options = tuple(
-        sorted(
-            (key[len("option_") :], value)
-            for key, value in vars(args).items()
-            if key.startswith("option_") and value is not None
-        )
-    )
+    given = {
+        key[len("option_") :]: value
+        for key, value in vars(args).items()
+        if key.startswith("option_") and value is not None
+    }
+    preset = allocator_presets(args.allocator).get(args.preset, {}) if args.preset else {}
+    options = tuple(sorted({**preset, **given}.items()))
     settings = json.dumps(
         [args.allocator, options, config.to_dict(), args.arrivals, args.seed], sort_keys=True
     )
