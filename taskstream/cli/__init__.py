@@ -8,10 +8,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import decide, episode, experiment, optimal, run
+from . import decide, episode, experiment, fidelity, optimal, run
 from .common import CliError
 
-COMMANDS = (run, episode, decide, experiment, optimal)
+COMMANDS = (run, episode, decide, experiment, optimal, fidelity)
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -25,7 +25,7 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="taskstream",
         description="Task allocation for human-robot collaboration on a conveyor belt whose "
-        "boxes appear and fall off while the team works (SPEC.md's scenario).",
+        "boxes appear and fall off while the team works (the scenario: docs/scenario.md).",
         epilog="Run 'taskstream COMMAND --help' for a command's flags; with --allocator NAME "
         "given, --help also lists that allocator's options.",
     )

@@ -42,7 +42,11 @@ def run(args: argparse.Namespace) -> int:
     bar = None if args.json else _ProgressBar()
     try:
         values = exact_values(
-            config, args.arrivals, progress=bar, max_table_states=args.max_table_states
+            config,
+            args.arrivals,
+            rules="boxpusher" if args.preset == "boxpusher" else "spec",
+            progress=bar,
+            max_table_states=args.max_table_states,
         )
     except ValueError as err:
         raise CliError(str(err)) from None
