@@ -47,9 +47,13 @@ class TrialTask:
     """The allocator's label."""
     allocator_name: str
     options: tuple[tuple[str, object], ...]
+    """The options it is built with: its preset's, overridden by the file's."""
     paper: str | None
     trial: int
     seed: int
+    preset: str | None = None
+    """The allocator's preset (already applied to `options`; kept for the record)."""
+    published: str | None = None
 
     @property
     def key(self) -> tuple[str, str, int]:
@@ -62,6 +66,8 @@ def plan(spec: ExperimentSpec) -> list[TrialTask]:
     That order keeps the progress rate (and so its estimate of the time left) steady,
     and leaves a stopped run with paired trials of every allocator.
     """
+    cells = [(s, a, tuple(sorted(a.settings().items()))) for s, a in spec.cells()]
+    most = max((spec.trials_of(a) for _, a, _ in cells), default=0)
     return [
         TrialTask(
             experiment=spec.name,
@@ -70,13 +76,16 @@ def plan(spec: ExperimentSpec) -> list[TrialTask]:
             arrivals=scenario.arrivals,
             allocator=allocator.label,
             allocator_name=allocator.name,
-            options=allocator.options,
+            options=options,
             paper=allocator.paper,
             trial=i,
             seed=trial_seed(spec.seed, scenario.name, i),
+            preset=allocator.preset,
+            published=allocator.published,
         )
-        for i in range(spec.trials)
-        for scenario, allocator in spec.cells()
+        for i in range(most)
+        for scenario, allocator, options in cells
+        if i < spec.trials_of(allocator)
     ]
 
 
@@ -96,7 +105,9 @@ def run_trial(task: TrialTask) -> dict:
         "trial": task.trial,
         "allocator_name": task.allocator_name,
         "allocator_options": json.dumps(dict(task.options), sort_keys=True),
+        "allocator_preset": task.preset,
         "paper": task.paper,
+        "published": task.published,
         "n": task.config.n,
         "scenario_config": json.dumps(task.config.to_dict(), sort_keys=True),
         "arrivals": task.arrivals,
@@ -199,12 +210,26 @@ def run_experiment(
 Outcome = tuple[TrialTask, dict | None, str | None]
 
 
-def exact_job(config: ConveyorConfig, arrivals: str) -> tuple[dict, float]:
-    """A scenario's exact values (`taskstream.exact.exact_values`) and the seconds taken."""
+def exact_job(
+    config: ConveyorConfig, arrivals: str, rules: tuple[str, ...] = ("spec",)
+) -> tuple[dict, float]:
+    """A scenario's exact values and the seconds taken.
+
+    The dict is `taskstream.exact.exact_values` under the first of `rules`, plus
+    `by_rules`: each variant of `rules` -> its `allocators` (one solve a variant).
+    """
     from ..exact import exact_values
 
     tic = time.perf_counter()
-    return exact_values(config, arrivals), time.perf_counter() - tic
+    solved = [exact_values(config, arrivals, rules=r) for r in rules]
+    by_rules = {r: v["allocators"] for r, v in zip(rules, solved, strict=True)}
+    values = {**solved[0], "by_rules": by_rules}
+    return values, time.perf_counter() - tic
+
+
+def stored_rules(values: dict) -> tuple[str, ...]:
+    """The variants a stored exact solution holds (one made before `by_rules`: its own)."""
+    return tuple(values.get("by_rules") or (values.get("rules", "spec"),))
 
 
 class _ExactJobs:
@@ -222,7 +247,8 @@ class _ExactJobs:
             for s in spec.scenarios
             if s.exact
             and (s.name not in stored or stored[s.name]["scenario_config"] != s.config_json()
-                 or stored[s.name]["arrivals"] != s.arrivals)
+                 or stored[s.name]["arrivals"] != s.arrivals
+                 or stored_rules(stored[s.name]["exact_values"]) != s.exact_rules)
         ]  # fmt: skip
         self.pool = None
         self.futures: dict = {}
@@ -233,7 +259,9 @@ class _ExactJobs:
                 initargs=(os.getpid(),),
             )  # fmt: skip
             for scenario in self.todo:
-                future = self.pool.submit(exact_job, scenario.config, scenario.arrivals)
+                future = self.pool.submit(
+                    exact_job, scenario.config, scenario.arrivals, scenario.exact_rules
+                )
                 self.futures[future] = scenario
             names = ", ".join(s.name for s in self.todo)
             self.bar.write(f"exact values of {names}: computing beside the trials")
@@ -243,7 +271,10 @@ class _ExactJobs:
             if wait:
                 for scenario in self.todo:
                     self.bar.write(f"exact values of {scenario.name}: computing")
-                    self._store(scenario, *exact_job(scenario.config, scenario.arrivals))
+                    self._store(
+                        scenario,
+                        *exact_job(scenario.config, scenario.arrivals, scenario.exact_rules),
+                    )
                 self.todo = []
             return
         for future in [f for f in self.futures if wait or f.done()]:

@@ -8,12 +8,16 @@
     [[allocator]]
     label = "MCTS, heuristic rollouts"   # unique; how tables and figures name it
     name = "mcts"                        # a registered allocator or "pkg.module:Class"
-    paper = "mcts_heuristic"             # optional: the paper's row to stand beside
-    options = { rollout = "heuristic", iterations = 2000 }
+    preset = "boxpusher"                 # optional: start from the allocator's preset
+    paper = "mcts_heuristic"             # optional: the paper's table row to stand beside
+    published = "mcts_heuristic"         # optional: the authors' published trials (at n)
+    trials = 100                         # optional: this allocator's trials (default: all)
+    options = { rollout = "heuristic", iterations = 2000 }   # override the preset's
 
     [[scenario]]
     name = "n5"             # unique; keys the trials' seeds
-    arrivals = "paper"      # "paper", "bernoulli" or a 0/1 string
+    preset = "boxpusher"    # optional: ConveyorConfig.preset(name, **the other fields)
+    arrivals = "paper"      # "paper", "boxpusher", "bernoulli" or a 0/1 string
     allocators = ["..."]    # optional: labels to run here (default: every allocator)
     exact = true            # optional: also the optimum and exact values (small n only)
     n = 5                   # any other key is a ConveyorConfig field
@@ -31,13 +35,16 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..allocators import make_allocator
+from ..allocators import allocator_presets, make_allocator
 from ..conveyor import ConveyorConfig, ConveyorModel, FixedArrivals, make_arrivals
-from .reference import PAPER_ALLOCATORS
+from ..conveyor.config import PRESETS as SCENARIO_PRESETS
+from .reference import PAPER_ALLOCATORS, PUBLISHED_ALLOCATORS, published_lengths
 
 EXPERIMENT_KEYS = ("name", "seed", "trials", "description")
-ALLOCATOR_KEYS = ("label", "name", "options", "paper")
-SCENARIO_KEYS = ("name", "arrivals", "allocators", "exact")
+ALLOCATOR_KEYS = ("label", "name", "preset", "options", "paper", "published", "trials")
+SCENARIO_KEYS = ("name", "preset", "arrivals", "allocators", "exact")
+#: The variants of greedy and heuristic whose exact values taskstream.exact computes.
+EXACT_RULES = ("spec", "boxpusher")
 TOP_KEYS = ("experiment", "allocator", "scenario")
 _NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -53,16 +60,30 @@ class AllocatorSpec:
     label: str
     name: str
     options: tuple[tuple[str, object], ...] = ()
-    """Keyword options, sorted by name (a tuple so the value stays frozen)."""
+    """Keyword options as the file gives them, sorted by name (a tuple so the value
+    stays frozen); they override the preset's."""
     paper: str | None = None
-    """The paper's row (a key of reference.PAPER_ALLOCATORS) this allocator stands for."""
+    """The paper's table row (a key of reference.PAPER_ALLOCATORS) it stands beside."""
+    preset: str | None = None
+    """The allocator's preset the options start from (`allocator_presets(name)`)."""
+    published: str | None = None
+    """The authors' published trials (a key of reference.PUBLISHED_ALLOCATORS) it stands
+    beside, at the scenario's n."""
+    trials: int | None = None
+    """Its trials per scenario; None: the experiment's `trials`."""
 
     @property
     def options_dict(self) -> dict:
         return dict(self.options)
 
+    def settings(self) -> dict:
+        """The options it is built with: the preset's, overridden by the file's."""
+        base = allocator_presets(self.name)[self.preset] if self.preset else {}
+        return {**base, **self.options_dict}
+
     def options_json(self) -> str:
-        return json.dumps(self.options_dict, sort_keys=True)
+        """The options it is built with, as stored with every trial."""
+        return json.dumps(self.settings(), sort_keys=True)
 
 
 @dataclass(frozen=True)
@@ -72,11 +93,16 @@ class ScenarioSpec:
     name: str
     config: ConveyorConfig
     arrivals: str
-    """"paper", "bernoulli" or a 0/1 string."""
+    """"paper", "boxpusher", "bernoulli" or a 0/1 string."""
     allocators: tuple[str, ...]
     """Labels of the allocators run in this scenario, in the file's order."""
     exact: bool = False
     """Also compute the exact optimum and exact values by dynamic programming."""
+    preset: str | None = None
+    """The ConveyorConfig preset its fields start from."""
+    exact_rules: tuple[str, ...] = ()
+    """With `exact`: the variants of greedy and heuristic (EXACT_RULES) whose exact
+    values are computed, those of the allocators run here (see `exact_rules_of`)."""
 
     def config_json(self) -> str:
         return json.dumps(self.config.to_dict(), sort_keys=True)
@@ -104,9 +130,13 @@ class ExperimentSpec:
             for label in scenario.allocators:
                 yield scenario, self.allocator(label)
 
+    def trials_of(self, allocator: AllocatorSpec) -> int:
+        """The trials of `allocator` in each scenario it runs in."""
+        return allocator.trials or self.trials
+
     @property
     def n_trials(self) -> int:
-        return self.trials * sum(1 for _ in self.cells())
+        return sum(self.trials_of(a) for _, a in self.cells())
 
 
 def load(path: str | Path, *, build: bool = True) -> ExperimentSpec:
@@ -225,13 +255,32 @@ class _Checker:
             options = table.get("options", {})
             if not isinstance(options, dict):
                 self.fail(path + ("options",), f"got {options!r}; allowed: a table of options")
-            paper = table.get("paper")
-            if paper is not None and paper not in PAPER_ALLOCATORS:
-                self.fail(
-                    path + ("paper",), f"got {paper!r}; allowed: {', '.join(PAPER_ALLOCATORS)}"
+            paper = self.choice(table, path, "paper", PAPER_ALLOCATORS)
+            published = self.choice(table, path, "published", PUBLISHED_ALLOCATORS)
+            trials = self.integer(table, path, "trials", 1, default=0) or None
+            preset = self.allocator_preset(table, path, name)
+            specs.append(
+                AllocatorSpec(
+                    label, name, tuple(sorted(options.items())), paper, preset, published, trials
                 )
-            specs.append(AllocatorSpec(label, name, tuple(sorted(options.items())), paper))
+            )
         return tuple(specs)
+
+    def choice(self, table: dict, path: tuple, key: str, allowed) -> str | None:
+        value = table.get(key)
+        if value is not None and value not in allowed:
+            self.fail(path + (key,), f"got {value!r}; allowed: {', '.join(allowed)}")
+        return value
+
+    def allocator_preset(self, table: dict, path: tuple, name: str) -> str | None:
+        preset = table.get("preset")
+        if preset is None:
+            return None
+        try:
+            presets = allocator_presets(name)
+        except ValueError as err:
+            self.fail(path + ("name",), str(err).removeprefix("allocator: "))
+        return self.choice(table, path, "preset", presets)
 
     def scenarios(self, tables: list[dict], allocators) -> tuple[ScenarioSpec, ...]:
         labels = [a.label for a in allocators]
@@ -244,8 +293,9 @@ class _Checker:
             if any(s.name == name for s in specs):
                 self.fail(path + ("name",), f"{name!r} is used twice; allowed: a unique name")
             fields = {k: v for k, v in table.items() if k not in SCENARIO_KEYS}
+            preset = self.choice(table, path, "preset", SCENARIO_PRESETS)
             try:
-                config = ConveyorConfig(**fields)
+                config = ConveyorConfig.preset(preset or "spec", **fields)
             except ValueError as err:
                 key, _, reason = str(err).partition(": ")
                 self.fail(path + ((key,) if key in fields else ()), reason if reason else str(err))
@@ -261,13 +311,30 @@ class _Checker:
                         + ", ".join(repr(x) for x in labels),
                     )
             ordered = tuple(x for x in labels if x in chosen)
+            members = [a for a in allocators if a.label in ordered]
+            for allocator in members:
+                self.published_fits(allocator, allocators.index(allocator), name, config.n)
             exact = table.get("exact", False)
             if not isinstance(exact, bool):
                 self.fail(path + ("exact",), f"got {exact!r}; allowed: true or false")
+            rules: tuple[str, ...] = ()
             if exact:
                 self.exact_fits(config, path)
-            specs.append(ScenarioSpec(name, config, arrivals, ordered, exact))
+                rules = exact_rules_of(members, preset)
+            specs.append(ScenarioSpec(name, config, arrivals, ordered, exact, preset, rules))
         return tuple(specs)
+
+    def published_fits(self, allocator: AllocatorSpec, index: int, scenario: str, n: int):
+        if allocator.published is None:
+            return
+        lengths = published_lengths(allocator.published)
+        if n not in lengths:
+            self.fail(
+                ("allocator", index, "published"),
+                f"{allocator.published!r} runs in scenario {scenario!r} with n = {n}, but was "
+                f"published at n = {', '.join(map(str, lengths))} only; allowed: run it in "
+                "scenarios of those lengths",
+            )
 
     def exact_fits(self, config: ConveyorConfig, path: tuple) -> None:
         from ..exact import check_size
@@ -299,7 +366,11 @@ class _Checker:
             path = ("allocator", index)
             try:
                 make_allocator(
-                    allocator.name, ConveyorModel(scenario.config), seed=0, **allocator.options_dict
+                    allocator.name,
+                    ConveyorModel(scenario.config),
+                    seed=0,
+                    preset=allocator.preset,
+                    **allocator.options_dict,
                 )
             except ValueError as err:
                 message = str(err).removeprefix("allocator: ")
@@ -320,6 +391,24 @@ class _Checker:
         if key in options:
             return path + ("options", key)
         return path + ("name",)
+
+
+def exact_rules_of(allocators, scenario_preset: str | None = None) -> tuple[str, ...]:
+    """The variants (EXACT_RULES) whose exact values a scenario with these allocators needs.
+
+    A greedy or heuristic allocator built with exactly a variant's options (its preset's)
+    asks for that variant; allocators that differ ask for each of theirs, one exact solve
+    each. With none that match, the scenario's own preset if it names a variant, else "spec".
+    """
+    wanted = set()
+    for allocator in allocators:
+        if allocator.name not in ("greedy", "heuristic"):
+            continue
+        presets = allocator_presets(allocator.name)
+        wanted |= {r for r in EXACT_RULES if presets.get(r) == allocator.settings()}
+    if not wanted:
+        wanted = {scenario_preset if scenario_preset in EXACT_RULES else "spec"}
+    return tuple(r for r in EXACT_RULES if r in wanted)
 
 
 def format_path(path: tuple) -> str:

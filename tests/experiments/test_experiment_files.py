@@ -74,7 +74,8 @@ MISTAKES = [
     (
         ("horizon = 5\n\n[[scenario]]", "horizont = 5\n\n[[scenario]]"),
         "horizont",
-        "scenario[0].horizont: unknown key; allowed: name, arrivals, allocators, exact, n, lr_bias",
+        "scenario[0].horizont: unknown key; allowed: name, preset, arrivals, allocators, exact, "
+        "n, lr_bias",
     ),
     (
         ('name = "greedy"', 'name = "gredy"'),
