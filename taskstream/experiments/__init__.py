@@ -4,10 +4,18 @@ Data flows one way: experiment file -> trial tasks -> trial rows in the store ->
 statistics -> report. Each stage takes and gives plain values.
 """
 
+from .reference import PublishedTrials, published_trials
 from .runner import TrialTask, plan, run_experiment, run_trial
 from .seeds import trial_seed
 from .spec import AllocatorSpec, ExperimentFileError, ExperimentSpec, ScenarioSpec, load, parse
-from .stats import Interval, PairedDifference, mean_interval, paired_difference
+from .stats import (
+    Interval,
+    PairedDifference,
+    TwoSampleTest,
+    mean_interval,
+    paired_difference,
+    two_sample_test,
+)
 from .store import ResultsMismatchError, ResultStore, export_csv, export_parquet
 
 __all__ = [
@@ -16,10 +24,12 @@ __all__ = [
     "ExperimentSpec",
     "Interval",
     "PairedDifference",
+    "PublishedTrials",
     "ResultStore",
     "ResultsMismatchError",
     "ScenarioSpec",
     "TrialTask",
+    "TwoSampleTest",
     "export_csv",
     "export_parquet",
     "load",
@@ -27,7 +37,9 @@ __all__ = [
     "paired_difference",
     "parse",
     "plan",
+    "published_trials",
     "run_experiment",
     "run_trial",
     "trial_seed",
+    "two_sample_test",
 ]

@@ -1,5 +1,6 @@
-"""The report of an experiment: the paper's tables with our figures beside them,
-every cell's metrics, paired differences, and the paper's Fig. 3 and Fig. 4.
+"""The report of an experiment: the paper's tables with our figures beside them, the
+authors' published trials beside ours with two-sample tests, every cell's metrics,
+paired differences, and the paper's Fig. 3 and Fig. 4.
 
 Input is the store's rows (plain dicts), output a folder with report.md,
 report.html and PNG figures. The document is a list of blocks rendered twice, so
@@ -18,13 +19,26 @@ from pathlib import Path
 
 import numpy as np
 
-from .reference import PAPER_ALLOCATORS, PAPER_RESULTS, PAPER_SETTINGS, PAPER_TABLES
-from .stats import Interval, mean_interval, paired_difference
+from .reference import (
+    PAPER_ALLOCATORS,
+    PAPER_RESULTS,
+    PAPER_SETTINGS,
+    PAPER_TABLES,
+    PUBLISHED_ALLOCATORS,
+    PublishedTrials,
+    published_settings,
+    published_trials,
+)
+from .stats import Interval, mean_interval, paired_difference, two_sample_test
+
+#: A test against the published trials rejects below this p-value.
+REJECT_LEVEL = 0.01
 
 #: Metric -> (heading, decimals).
 METRIC_FORMAT = {
     "total_reward": ("total reward", 1),
     "packed": ("packed", 2),
+    "packed_before_last": ("packed after 29 steps", 2),
     "missed": ("missed", 2),
     "arrived": ("arrived", 1),
     "collisions": ("collisions", 2),
@@ -60,6 +74,12 @@ class Cell:
     config: dict
     arrivals: str
     rows: tuple[dict, ...]
+    published: str | None = None
+    """The authors' published trials it stands beside (at n), if any."""
+
+    @property
+    def published_trials(self) -> PublishedTrials | None:
+        return published_trials().get((self.published, self.n)) if self.published else None
 
     def values(self, metric: str) -> np.ndarray:
         return np.array([r[metric] for r in self.rows], dtype=np.float64)
@@ -89,12 +109,19 @@ def cells_of(rows: list[dict]) -> list[Cell]:
                 json.loads(first["scenario_config"]),
                 first["arrivals"],
                 tuple(members),
+                first.get("published"),
             )
         )
     order = list(PAPER_ALLOCATORS)
+    published = list(PUBLISHED_ALLOCATORS)
 
     def key(cell: Cell):
-        rank = order.index(cell.paper) if cell.paper in order else len(order)
+        if cell.paper in order:
+            rank = order.index(cell.paper)
+        elif cell.published in published:
+            rank = published.index(cell.published)
+        else:
+            rank = len(order)
         return cell.n, cell.scenario, rank, cell.allocator
 
     return sorted(cells, key=key)
@@ -189,6 +216,141 @@ def paper_table_blocks(cells: list[Cell]) -> list[Block]:
     return blocks
 
 
+def _differences_from_published(cell: Cell) -> list[str]:
+    """How a cell differs from the authors' experiment it stands beside: the scenario's
+    rules (the "boxpusher" preset at its n), the arrivals, the allocator and its options."""
+    from ..conveyor import ConveyorConfig
+
+    notes = []
+    authors = ConveyorConfig.preset("boxpusher", n=cell.n).to_dict()
+    for name, value in authors.items():
+        if cell.config.get(name) != value:
+            notes.append(f"{name} {cell.config.get(name)} (theirs {value})")
+    if cell.arrivals != "boxpusher":
+        notes.append(f"arrivals {cell.arrivals} (theirs boxpusher)")
+    name, options = published_settings(cell.published)
+    first = cell.rows[0]
+    if first["allocator_name"] != name:
+        notes.append(f"allocator {first['allocator_name']} (theirs {name})")
+    else:
+        ours = json.loads(first["allocator_options"] or "{}")
+        for key in sorted(set(ours) | set(options)):
+            if ours.get(key) != options.get(key):
+                notes.append(f"{key} {ours.get(key)} (theirs {options.get(key)})")
+    return notes
+
+
+def _fmt2(interval: Interval) -> str:
+    return "—" if interval.n == 0 else interval.format(2)
+
+
+def published_blocks(cells: list[Cell]) -> list[Block]:
+    """Ours beside the authors' published trials: means, intervals and two-sample tests."""
+    members = [c for c in cells if c.published_trials is not None]
+    if not members:
+        return []
+    blocks = [
+        Block("h2", "The authors' published trials, ours beside them"),
+        Block(
+            "p",
+            "Published: the per-trial results printed by the authors' code (50 trials an "
+            "experiment; the script named), mean ± half-width of the 95% Student-t interval, "
+            "computed here from those trials. Ours and theirs share no random numbers, so "
+            "each row tests our trials against theirs as independent samples: Welch's t-test "
+            "and the Mann-Whitney U test, both two-sided; a row is flagged when either "
+            f"p-value is below {REJECT_LEVEL:g}.",
+        ),
+    ]
+    header = [
+        "allocator",
+        "n",
+        "scenario",
+        "published (script)",
+        "trials (ours / theirs)",
+        "total reward (ours)",
+        "total reward (published)",
+        "ours - published",
+        "Welch p",
+        "Mann-Whitney p",
+        f"at {REJECT_LEVEL:g}",
+    ]
+    rows, rejected, notes = [], [], []
+    for cell in members:
+        theirs = cell.published_trials
+        ours = cell.values("total_reward")
+        test = two_sample_test(ours, theirs.values("total_reward"))
+        flag = "rejects" if test.rejects(REJECT_LEVEL) else "does not reject"
+        if test.rejects(REJECT_LEVEL):
+            rejected.append(f"{cell.allocator} in {cell.scenario}")
+        rows.append(
+            [
+                cell.allocator,
+                str(cell.n),
+                cell.scenario,
+                f"{cell.published} ({theirs.script})",
+                f"{len(ours)} / {theirs.trials}",
+                _fmt2(mean_interval(ours)),
+                _fmt2(mean_interval(theirs.values("total_reward"))),
+                f"{ours.mean() - theirs.values('total_reward').mean():+.2f}",
+                _fmt_p(test.welch_p),
+                _fmt_p(test.mann_whitney_p),
+                flag,
+            ]
+        )
+        differs = _differences_from_published(cell)
+        if differs:
+            notes.append(f"{cell.allocator} in {cell.scenario}: {', '.join(differs)}")
+    blocks.append(Block("h3", "Total reward"))
+    blocks.append(_table(header, rows))
+    if rejected:
+        blocks.append(
+            Block("p", f"Rejected at {REJECT_LEVEL:g} (either test): " + "; ".join(rejected) + ".")
+        )
+    else:
+        blocks.append(Block("p", f"No row is rejected at {REJECT_LEVEL:g} by either test."))
+    if notes:
+        blocks.append(Block("p", "Differs from the authors' settings: " + "; ".join(notes)))
+    blocks += _published_counts(members)
+    return blocks
+
+
+#: (metric, heading) of the published comparison's second table.
+_PUBLISHED_COUNTS = (
+    ("packed_before_last", "packed after 29 steps"),
+    ("packed", "packed after 30 steps"),
+    ("human_rests", "human rests"),
+    ("robot_rests", "robot rests"),
+)
+
+
+def _published_counts(members: list[Cell]) -> list[Block]:
+    header = ["allocator", "n", "scenario"]
+    for _, name in _PUBLISHED_COUNTS:
+        header += [f"{name} (ours)", f"{name} (published)", "Welch p"]
+    rows = []
+    for cell in members:
+        theirs = cell.published_trials
+        row = [cell.allocator, str(cell.n), cell.scenario]
+        for metric, _ in _PUBLISHED_COUNTS:
+            ours, published = cell.values(metric), theirs.values(metric)
+            row += [
+                _fmt2(mean_interval(ours)),
+                _fmt2(mean_interval(published)),
+                _fmt_p(two_sample_test(ours, published).welch_p),
+            ]
+        rows.append(row)
+    return [
+        Block("h3", "Packed and rests"),
+        Block(
+            "p",
+            "The paper's tables give packed after 29 steps (the last state its code "
+            "printed); after 30 steps is the trial's end. Rests are the human's (and "
+            "the robot's) rest actions. Welch p: the same test as above, for information.",
+        ),
+        _table(header, rows),
+    ]
+
+
 def summary_blocks(cells: list[Cell]) -> list[Block]:
     blocks = [Block("h2", "Every allocator in every scenario")]
     header = ["scenario", "allocator", "trials"] + [METRIC_FORMAT[m][0] for m in SUMMARY_METRICS]
@@ -249,7 +411,7 @@ def figure_distributions(cells: list[Cell], path: Path) -> None:
     for ax, metric in zip(fig.subplots(1, 2), ("total_reward", "packed"), strict=True):
         data = [c.values(metric) for c in cells]
         ax.boxplot(data, showmeans=True)
-        label = "paper's mean"
+        label, published = "paper's mean", "published mean"
         for k, (values, cell) in enumerate(zip(data, cells, strict=True), start=1):
             ax.scatter(
                 k + jitter.uniform(-0.15, 0.15, values.size), values, s=8, alpha=0.4, color="C0"
@@ -258,6 +420,11 @@ def figure_distributions(cells: list[Cell], path: Path) -> None:
             if figure is not None and not _differences_from_paper(cell, trials=False):
                 ax.scatter([k], [figure.mean], marker="D", color="C3", zorder=3, label=label)
                 label = None
+            theirs = cell.published_trials
+            if theirs is not None and not _differences_from_published(cell):
+                mean = theirs.values(metric).mean()
+                ax.scatter([k], [mean], marker="s", color="C2", zorder=3, label=published)
+                published = None
         ax.set_xticks(range(1, len(cells) + 1), [_wrap(c.allocator) for c in cells], fontsize=8)
         ax.set_ylabel(METRIC_FORMAT[metric][0])
         ax.grid(axis="y", alpha=0.3)
@@ -401,9 +568,7 @@ def exact_blocks(cells: list[Cell], exact: dict[str, dict]) -> list[Block]:
         rows = []
         for cell in members:
             reward = cell.interval("total_reward")
-            first = cell.rows[0]
-            same = first["allocator_options"] in ("{}", None)
-            known = values["allocators"].get(first["allocator_name"]) if same else None
+            known = exact_of(values, cell.rows[0])
             rows.append(
                 [
                     cell.allocator,
@@ -440,6 +605,122 @@ def exact_blocks(cells: list[Cell], exact: dict[str, dict]) -> list[Block]:
     return blocks
 
 
+def _by_rules(values: dict) -> dict[str, dict]:
+    """variant -> allocators of a stored exact solution (one made before `by_rules`: its
+    own variant's)."""
+    return values.get("by_rules") or {values.get("rules", "spec"): values["allocators"]}
+
+
+def exact_of(values: dict, row: dict) -> dict | None:
+    """The exact expectation of a trial row's allocator, if the solution has it: an
+    allocator the solver evaluates, built with exactly one stored variant's options."""
+    from ..allocators import allocator_presets
+
+    name = row["allocator_name"]
+    if name not in values["allocators"]:
+        return None
+    options = json.loads(row["allocator_options"] or "{}")
+    presets = allocator_presets(name)
+    for rules, allocators in _by_rules(values).items():
+        if presets.get(rules) == options:
+            return allocators[name]
+    return None
+
+
+#: Exact policy -> the published experiment (key, at the scenario's n) it stands beside.
+_EXACT_PUBLISHED = {"random": "random", "greedy": "greedy"}
+
+
+def exact_published_blocks(cells: list[Cell], exact: dict[str, dict]) -> list[Block]:
+    """The exact expectations under the authors' rules beside the published intervals, for
+    scenarios with exact values and allocators that stand beside published trials."""
+    scenarios = [
+        s
+        for s in dict.fromkeys(c.scenario for c in cells if c.published_trials is not None)
+        if s in exact
+    ]
+    if not scenarios:
+        return []
+    blocks = [
+        Block("h3", "Exact expectations beside the published trials"),
+        Block(
+            "p",
+            "The exact expected total reward (taskstream.exact, the authors' variants of "
+            "greedy and heuristic) of each policy, beside the 95% Student-t interval of the "
+            "published trials of the same policy; 'inside' says whether the exact value lies "
+            "in it. The heuristic (the MCTS rollout policy) and the optimum were not "
+            "published on their own.",
+        ),
+    ]
+    for scenario in scenarios:
+        values = exact[scenario]
+        n = next(c.n for c in cells if c.scenario == scenario)
+        variants = _by_rules(values)
+        # Random and the optimum are the same in every variant; greedy and heuristic not.
+        authors = variants.get("boxpusher") or {
+            k: v for k, v in values["allocators"].items() if k in ("random", "optimal")
+        }
+        rows = []
+        for name in ("random", "greedy", "heuristic", "optimal"):
+            pair = authors.get(name)
+            label = "V* policy" if name == "optimal" else name
+            rows.append(_exact_published_row(label, pair, _EXACT_PUBLISHED.get(name), n))
+        for label, pair in (
+            ("V*, Bernoulli arrivals", values["v_star"]),
+            ("clairvoyant bound", values["clairvoyant"]),
+        ):
+            if pair is not None:
+                rows.append(_exact_published_row(label, pair, None, n))
+        header = [
+            "policy",
+            "total reward (exact)",
+            "packed after 30 steps (exact)",
+            "published (script)",
+            "total reward (published)",
+            "inside",
+        ]
+        blocks.append(Block("p", f"Scenario {scenario} (n = {n}, {values['arrivals']}):"))
+        blocks.append(_table(header, rows))
+        if "boxpusher" not in variants:
+            blocks.append(
+                Block(
+                    "p",
+                    "These exact values are of the spec variants of greedy and heuristic, "
+                    "not the authors' (no allocator here is built with their preset).",
+                )
+            )
+        bound = values["optimum"]["total_reward"]
+        above = [
+            f"{key} ({t.values('total_reward').mean():.2f})"
+            for (key, length), t in published_trials().items()
+            if length == n and t.values("total_reward").mean() > bound
+        ]
+        blocks.append(
+            Block(
+                "p",
+                f"No online allocator's expectation exceeds the optimum ({bound:.2f}); "
+                + (
+                    "published means above it: " + ", ".join(above) + "."
+                    if above
+                    else f"every published mean at n = {n} is below it."
+                ),
+            )
+        )
+    return blocks
+
+
+def _exact_published_row(label: str, pair: dict | None, key: str | None, n: int) -> list[str]:
+    if pair is None:
+        return [label, "—", "—", "—", "—", "—"]
+    trials = published_trials().get((key, n)) if key else None
+    row = [label, f"{pair['total_reward']:.2f}", f"{pair['packed']:.2f}"]
+    if trials is None:
+        return row + ["—", "—", "—"]
+    interval = mean_interval(trials.values("total_reward"))
+    inside = interval.low <= pair["total_reward"] <= interval.high
+    return row + [f"{key} ({trials.script})", _fmt2(interval), "yes" if inside else "no"]
+
+
 def write_report(
     rows: list[dict],
     out_dir: str | Path,
@@ -468,7 +749,10 @@ def write_report(
             "trial wall time in all.",
         ),
     ]
-    blocks += paper_table_blocks(cells)
+    if any(c.paper for c in cells) or not any(c.published for c in cells):
+        blocks += paper_table_blocks(cells)
+    blocks += published_blocks(cells)
+    blocks += exact_published_blocks(cells, exact or {})
     blocks += exact_blocks(cells, exact or {})
     blocks += summary_blocks(cells)
     blocks += paired_blocks(cells)
@@ -486,6 +770,11 @@ def write_report(
             f"per allocator, scenario {scenario} (n = {members[0].n}); red diamonds: the paper's "
             "means (where the settings are the paper's)."
         )
+        if any(c.published for c in members):
+            caption = caption[:-1] + (
+                "; green squares: the means of the authors' published trials (where the "
+                "settings are theirs)."
+            )
         blocks += [Block("h3", caption), Block("img", path.name, header=(caption,))]
     path = out / "fig4.png"
     if figure_belt_lengths(cells, path):

@@ -1,8 +1,10 @@
-"""Means with Student-t intervals, and paired differences with their t-tests.
+"""Means with Student-t intervals, paired differences with their t-tests, and two-sample
+tests against published trials.
 
 SPEC.md: intervals are 95% intervals of the mean over trials (Student t). Trials of
 two allocators with the same index share their environment randomness (seeds.py),
-so allocators are compared by the mean of their per-trial differences.
+so allocators are compared by the mean of their per-trial differences. Published
+trials share nothing with ours, so they are compared as independent samples.
 """
 
 from __future__ import annotations
@@ -88,3 +90,45 @@ def paired_difference(
     t = diff.mean / (diff.sd / math.sqrt(diff.n))
     p = float(2 * _scipy.t.sf(abs(t), diff.n - 1))
     return PairedDifference(diff, t, p)
+
+
+@dataclass(frozen=True)
+class TwoSampleTest:
+    """Ours against independent trials (published ones): two two-sided tests."""
+
+    welch_t: float
+    welch_p: float
+    """Welch's t-test (unequal variances)."""
+    mann_whitney_u: float
+    """U of the first sample."""
+    mann_whitney_p: float
+    """Mann-Whitney U test (scipy's default method: exact for small samples without
+    ties, else the normal approximation with tie and continuity corrections)."""
+
+    def rejects(self, level: float = 0.01) -> bool:
+        """Whether either test rejects equality at `level`."""
+        return self.welch_p < level or self.mann_whitney_p < level
+
+
+def two_sample_test(a: Sequence[float], b: Sequence[float]) -> TwoSampleTest:
+    """Welch's t-test and the Mann-Whitney U test of `a` against `b`, both two-sided.
+
+    NaN where a test is undefined (fewer than two values on a side; Welch with no
+    spread in either sample, where equal constants get p = 1 and unequal ones p = 0).
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if a.size < 2 or b.size < 2:
+        return TwoSampleTest(math.nan, math.nan, math.nan, math.nan)
+    if a.std() == 0 and b.std() == 0:
+        same = a[0] == b[0]
+        t, p = (0.0, 1.0) if same else (math.copysign(math.inf, a[0] - b[0]), 0.0)
+    else:
+        welch = _scipy.ttest_ind(a, b, equal_var=False)
+        t, p = float(welch.statistic), float(welch.pvalue)
+    if np.all(np.concatenate([a, b]) == a[0]):
+        u, pu = a.size * b.size / 2, 1.0
+    else:
+        mw = _scipy.mannwhitneyu(a, b, alternative="two-sided")
+        u, pu = float(mw.statistic), float(mw.pvalue)
+    return TwoSampleTest(t, p, u, pu)

@@ -70,3 +70,46 @@ def test_exact_must_be_a_boolean_and_fit():
         parse(FILE.replace("exact = true", 'exact = "yes"'))
     with pytest.raises(ExperimentFileError, match=r"exact: the exact solution does not fit"):
         parse(FILE.replace("n = 2\n", "n = 12\n").replace('"10111"', '"paper"'))
+
+
+MIXED = """
+[experiment]
+name = "tiny-mixed"
+seed = 3
+trials = 2
+
+[[allocator]]
+label = "Greedy (spec)"
+name = "greedy"
+
+[[allocator]]
+label = "Greedy (authors')"
+name = "greedy"
+preset = "boxpusher"
+
+[[scenario]]
+name = "n2"
+preset = "boxpusher"
+arrivals = "10111"
+exact = true
+n = 2
+horizon = 5
+"""
+
+
+def test_allocators_of_both_variants_get_an_exact_solve_each(tmp_path):
+    spec = parse(MIXED)
+    assert spec.scenarios[0].exact_rules == ("spec", "boxpusher")
+    results = tmp_path / "r.sqlite"
+    run_experiment(spec, results, jobs=1, progress=False)
+    with ResultStore(results) as store:
+        values = store.exact("tiny-mixed")["n2"]["exact_values"]
+        rows = store.rows("tiny-mixed")
+    config = ConveyorConfig.preset("boxpusher", n=2, horizon=5)
+    for rules in ("spec", "boxpusher"):
+        expected = exact_values(config, "10111", rules=rules)["allocators"]["greedy"]
+        assert values["by_rules"][rules]["greedy"] == pytest.approx(expected)
+    text = write_report(rows, tmp_path / "report", exact={"n2": values}).markdown.read_text()
+    for rules, label in (("spec", "Greedy (spec)"), ("boxpusher", "Greedy (authors')")):
+        line = next(x for x in text.splitlines() if x.startswith(f"| {label} |"))
+        assert f"{values['by_rules'][rules]['greedy']['total_reward']:.2f}" in line
