@@ -239,3 +239,219 @@ def greedy_reference(config: ConveyorConfig, state: ConveyorState) -> tuple[int,
         free = [c for c in occupied if c != human_target]
         robot = free[0] if free else RANDOM_CELL
     return robot, human
+
+
+# --- the authors' code's rules (the rule fields of ConveyorConfig) ----------------------------
+#
+# A second reading, of the paper authors' code's rules as the scenario's rule fields state
+# them: each field's default is SPEC.md's rule above, its other choice the authors'. The
+# functions below follow any combination of the eight fields; with every field at its
+# default they give what `step_distribution` gives. Written from the table of rules, in
+# the same order: human outcome, robot tentative outcome, collision, belt, counters.
+
+REST = "rest"
+
+
+def initial_state_ruled(config: ConveyorConfig) -> ConveyorState:
+    """Rule 1 (start): both homes, or the human at cell 0 and the robot at the rest location."""
+    belt = (0,) * config.n
+    if config.start == "homes":
+        return ConveyorState(belt=belt)
+    return ConveyorState(belt=belt, human=HumanState(pos=0), robot=RobotState(pos=REST))
+
+
+def _human_can_fail(config: ConveyorConfig, state: ConveyorState, action: int) -> bool:
+    """Rule 5: every action, or only goto_i, goto_drop and a valid putdown."""
+    if config.human_failures == "every_action":
+        return True
+    kind, _ = action_kind(action, config.n)
+    if kind in ("goto", "goto_drop"):
+        return True
+    return kind == "putdown" and can_putdown(state.human.pos, state.human.has_box)
+
+
+def human_outcomes_ruled(config: ConveyorConfig, state: ConveyorState, action: int):
+    """[(probability, _Outcome)] of the human's action under the rule fields (no fatigue).
+
+    `rested` is left False here: whether the human rested is rule 3's, decided in
+    `combine_ruled` from the action, its failure and where the human ends.
+    """
+    h, n = state.human, config.n
+    kind, target = action_kind(action, n)
+    if _human_can_fail(config, state, action):
+        fail = Fraction(h.tiredness) / Fraction(config.failure_divisor)
+    else:
+        fail = Fraction(0)
+    out = [(fail, _Outcome(h.pos, h.has_box, failed=True))]
+    act = 1 - fail
+    if kind == "goto":
+        b = config.lr_bias
+        cells = range(min(target, b), max(target, b) + 1)
+        follow = Fraction(config.human_follow_prob)
+        share = (1 - follow) / len(cells)
+        for j in cells:
+            out.append((act * (share + (follow if j == target else 0)), _Outcome(j, h.has_box)))
+    elif kind == "pickup":
+        if can_pickup(h.pos, h.has_box, state.belt):
+            out.append((act, _Outcome(h.pos, True, picked=h.pos)))
+        else:
+            out.append((act, _Outcome(h.pos, h.has_box)))
+    elif kind == "goto_drop":
+        out.append((act, _Outcome(DROP, h.has_box)))
+    elif kind == "putdown":
+        if can_putdown(h.pos, h.has_box):
+            out.append((act, _Outcome(h.pos, False, delivered=True)))
+        else:
+            out.append((act, _Outcome(h.pos, h.has_box)))
+    else:  # rest: rule 2 says where it leads
+        where = REST if config.rest_location == "shared" else h.pos
+        out.append((act, _Outcome(where, h.has_box)))
+    return [(p, o) for p, o in out if p != 0]
+
+
+def _human_rested(config: ConveyorConfig, action: int, ho: _Outcome) -> bool:
+    """Rule 3: a rest action that did not fail, or the human ending the step at REST."""
+    if config.resting == "at_rest_location":
+        return ho.pos == REST
+    return action == config.n + 3 and not ho.failed
+
+
+def fatigue_ruled(config: ConveyorConfig, human: HumanState, rested: bool) -> tuple[float, int]:
+    """Rule 4: (tiredness, time_since_rest) after the step.
+
+    The formula max_tiredness * (1 - exp(-rate * k)) with k the count after the step
+    (SPEC.md) or before it (the authors'), rounded to the nearest integer or not. A
+    rest removes rest_recovery, floored at 0, and sets the count to 0.
+    """
+    if rested:
+        return max(0.0, human.tiredness - config.rest_recovery), 0
+    since = human.time_since_rest + 1
+    k = since if config.tiredness_count == "after" else human.time_since_rest
+    value = config.max_tiredness * (1.0 - math.exp(-config.fatigue_rate * k))
+    if config.tiredness_values == "integer":
+        value = float(round(value))
+    return value, since
+
+
+def robot_outcomes_ruled(config: ConveyorConfig, state: ConveyorState, action: int):
+    """[(probability, _Outcome)] of the robot's tentative outcome under rules 2 and 6."""
+    r, n = state.robot, config.n
+    kind, _ = action_kind(action, n)
+    invalid_pickup = kind == "pickup" and not can_pickup(r.pos, r.has_box, state.belt)
+    invalid_putdown = kind == "putdown" and not can_putdown(r.pos, r.has_box)
+    if (invalid_pickup or invalid_putdown) and config.robot_invalid == "to_rest":
+        return [(Fraction(1), _Outcome(REST, r.has_box))]
+    if kind == "rest" and config.rest_location == "shared":
+        return [(Fraction(1), _Outcome(REST, r.has_box))]
+    return robot_outcomes(config, state, action)  # SPEC.md's otherwise
+
+
+def _collides(ho: _Outcome, ro: _Outcome) -> bool:
+    """Rule 7: the robot's tentative position is the human's new one, never at REST."""
+    return ro.pos == ho.pos and ro.pos != REST
+
+
+def combine_ruled(config, state, human_action, ho: _Outcome, ro: _Outcome, arrival: int):
+    """The next state for one human outcome, robot outcome and arrival, under the rules."""
+    if _collides(ho, ro):
+        home = REST if config.collision_to == "rest" else ROBOT_HOME
+        ro = _Outcome(home, state.robot.has_box)
+    belt = list(state.belt)
+    for picked in (ho.picked, ro.picked):
+        if picked is not None:
+            belt[picked] = 0
+    lost = belt[0]
+    belt = belt[1:] + [arrival]
+    tiredness, since = fatigue_ruled(config, state.human, _human_rested(config, human_action, ho))
+    return ConveyorState(
+        belt=tuple(belt),
+        human=replace(
+            state.human,
+            pos=ho.pos,
+            has_box=ho.has_box,
+            tiredness=tiredness,
+            time_since_rest=since,
+        ),
+        robot=RobotState(pos=ro.pos, has_box=ro.has_box),
+        packed=state.packed + int(ho.delivered) + int(ro.delivered),
+        missed=state.missed + lost,
+        time_step=state.time_step + 1,
+    )
+
+
+def step_events_ruled(config, state, robot_action, human_action, arrival=None):
+    """[(probability, next_state, collision, human_failed, human_rested)] before merging."""
+    rows = []
+    for ph, ho in human_outcomes_ruled(config, state, human_action):
+        for pr, ro in robot_outcomes_ruled(config, state, robot_action):
+            for pa, a in arrival_outcomes(config, arrival):
+                nxt = combine_ruled(config, state, human_action, ho, ro, a)
+                rested = _human_rested(config, human_action, ho)
+                rows.append((ph * pr * pa, nxt, _collides(ho, ro), ho.failed, rested))
+    return rows
+
+
+def step_distribution_ruled(
+    config: ConveyorConfig,
+    state: ConveyorState,
+    robot_action: int,
+    human_action: int,
+    arrival: int | None = None,
+) -> dict[ConveyorState, Fraction]:
+    """{next state: exact probability} under the config's rule fields, equal states merged."""
+    dist: dict[ConveyorState, Fraction] = {}
+    for p, nxt, *_ in step_events_ruled(config, state, robot_action, human_action, arrival):
+        dist[nxt] = dist.get(nxt, Fraction(0)) + p
+    return {s: p for s, p in dist.items() if p != 0}
+
+
+# --- the authors' rule allocators (BOXPUSHER.md, "The allocators as the code runs them") ---
+
+
+def legal_actions_authors(pos, has_box, belt, n) -> list[int]:
+    """The authors' legal actions of one agent, in the code's order: goto_0 .. goto_{n-1},
+    goto_drop, rest, then pickup and putdown where possible (as action indices)."""
+    out = [*range(n), n + 1, n + 3]
+    if can_pickup(pos, has_box, belt):
+        out.append(n)
+    if can_putdown(pos, has_box):
+        out.append(n + 2)
+    return out
+
+
+def listed_actions_authors(n: int) -> list[int]:
+    """All n + 4 actions of one agent in the code's order (as action indices)."""
+    return [*range(n), n + 1, n + 3, n, n + 2]
+
+
+def _chore_authors(pos, has_box, belt, n) -> int | None:
+    """pickup if possible; else goto_drop if holding and not there; else putdown."""
+    if can_pickup(pos, has_box, belt):
+        return n
+    if has_box and pos != DROP:
+        return n + 1
+    if can_putdown(pos, has_box):
+        return n + 2
+    return None
+
+
+def greedy_authors_reference(
+    config: ConveyorConfig, state: ConveyorState, rest_threshold: float | None = None
+) -> tuple[int, int]:
+    """(robot, human) of the authors' greedy; with `rest_threshold`, their heuristic (the
+    human rests first when its tiredness is at least the threshold)."""
+    n, h, r, belt = config.n, state.human, state.robot, state.belt
+    if rest_threshold is not None and h.tiredness >= rest_threshold:
+        human = n + 3
+    else:
+        human = _chore_authors(h.pos, h.has_box, belt, n)
+        if human is None:
+            # the cells whose box will be there next step; a box always assumed beyond
+            # the entry, so n - 1 is always one
+            cells = [i for i in range(n - 1) if belt[i + 1]] + [n - 1]
+            b = config.lr_bias
+            human = min(cells, key=lambda c: (abs(c - b), c))
+    robot = _chore_authors(r.pos, r.has_box, belt, n)
+    if robot is None:
+        robot = 1 if human == 0 and n > 1 else 0
+    return robot, human
