@@ -423,7 +423,7 @@ def figure_distributions(cells: list[Cell], path: Path) -> None:
             theirs = cell.published_trials
             if theirs is not None and not _differences_from_published(cell):
                 mean = theirs.values(metric).mean()
-                ax.scatter([k], [mean], marker="s", color="C2", zorder=3, label=published)
+                ax.scatter([k], [mean], marker="s", color="C4", zorder=3, label=published)
                 published = None
         ax.set_xticks(range(1, len(cells) + 1), [_wrap(c.allocator) for c in cells], fontsize=8)
         ax.set_ylabel(METRIC_FORMAT[metric][0])
@@ -772,7 +772,7 @@ def write_report(
         )
         if any(c.published for c in members):
             caption = caption[:-1] + (
-                "; green squares: the means of the authors' published trials (where the "
+                "; purple squares: the means of the authors' published trials (where the "
                 "settings are theirs)."
             )
         blocks += [Block("h3", caption), Block("img", path.name, header=(caption,))]
