@@ -151,3 +151,20 @@ def test_the_exact_rules_follow_the_greedy_and_heuristic_allocators():
     # Nobody matches a variant: the scenario's preset decides.
     assert exact_rules_of(_allocators(tuned, 'name = "random"'), "boxpusher") == ("boxpusher",)
     assert exact_rules_of(_allocators(tuned), None) == ("spec",)
+
+
+def test_the_boxpusher_file_is_the_six_published_experiments_under_the_authors_rules():
+    from pathlib import Path
+
+    from taskstream.experiments import load
+    from taskstream.experiments.reference import PUBLISHED_SCRIPTS, published_settings
+
+    spec = load(Path(__file__).resolve().parents[2] / "experiments" / "boxpusher.toml", build=False)
+    cells = {(a.published, s.config.n) for s, a in spec.cells() if a.published}
+    assert cells == set(PUBLISHED_SCRIPTS)
+    for scenario, allocator in spec.cells():
+        assert scenario.arrivals == "boxpusher"
+        assert scenario.config == ConveyorConfig.preset("boxpusher", n=scenario.config.n)
+        if allocator.published:
+            assert (allocator.name, allocator.settings()) == published_settings(allocator.published)
+    assert [s.exact_rules for s in spec.scenarios if s.exact] == [("boxpusher",)]
