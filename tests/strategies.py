@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from hypothesis import strategies as st
 
 from taskstream.conveyor import ConveyorConfig, ConveyorModel, ConveyorState, HumanState, RobotState
+from taskstream.conveyor.state import implied_tiredness
 
 SIZES = (1, 2, 3, 5, 9)
 
@@ -34,8 +37,15 @@ def configs(draw, n=None, default_rates: bool = False) -> ConveyorConfig:
 
 
 @st.composite
-def states(draw, config: ConveyorConfig) -> ConveyorState:
-    """Any valid state: positions anywhere allowed (never shared), any boxes and counters."""
+def states(draw, config: ConveyorConfig, reachable: bool = False) -> ConveyorState:
+    """Any valid state: positions anywhere allowed (never shared), any boxes and counters.
+
+    With `reachable`, also one a trial can reach as far as `check_history` can tell: the
+    time since rest at most the time step, the tiredness the one that count implies (any
+    value a rest can leave for a count of 0); `ConveyorState.from_dict` accepts only these.
+    """
+    if reachable:
+        return draw(_reachable_states(config))
     n = config.n
     human_pos = draw(st.sampled_from([*range(n), "drop", "human_home"]))
     robot_pos = draw(
@@ -61,6 +71,19 @@ def states(draw, config: ConveyorConfig) -> ConveyorState:
         missed=draw(st.integers(0, 40)),
         time_step=draw(st.integers(0, 40)),
     )
+
+
+@st.composite
+def _reachable_states(draw, config: ConveyorConfig) -> ConveyorState:
+    state = draw(states(config))
+    time_step = state.time_step
+    since = draw(st.integers(0, time_step))
+    implied = implied_tiredness(since, config)
+    if implied is None:
+        high = max(0.0, config.max_tiredness - config.rest_recovery)
+        implied = draw(st.sampled_from([0.0, high]) | st.floats(0.0, high))
+    human = replace(state.human, tiredness=implied, time_since_rest=since)
+    return replace(state, human=human)
 
 
 def random_play(model: ConveyorModel, rng: np.random.Generator, steps: int) -> ConveyorState:

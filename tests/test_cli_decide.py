@@ -15,7 +15,7 @@ STATE = {
     "belt": [0, 1, 0, 1, 1],
     "packed": 0,
     "missed": 0,
-    "human": {"pos": 1, "has_box": False, "tiredness": 1.3, "time_since_rest": 2},
+    "human": {"pos": 1, "has_box": False, "tiredness": 1.319, "time_since_rest": 2},
     "robot": {"pos": 3, "has_box": False},
 }
 

@@ -310,8 +310,8 @@ def best_root_action(nodes, states, edges, edge_value, order, p, opts):
     """The joint action the search plays.
 
     DECIDE_VISITS: the root's most visited arm, ties: the higher mean. DECIDE_MEAN
-    (the authors'): the highest mean, an untried arm counting 0 (the first of them
-    in the root's order).
+    (the authors'): the highest mean, ties to the arm tried first, an untried arm
+    counting 0 (the first of them in the root's order).
     """
     best = NONE
     best_visits = -1
@@ -321,8 +321,8 @@ def best_root_action(nodes, states, edges, edge_value, order, p, opts):
     while e != NONE:
         visits = edges[e, E_VISITS]
         mean = edge_value[e] / visits if visits > 0 else -np.inf
-        if by_mean:
-            better = mean > best_mean
+        if by_mean:  # edges run newest first: >= lets the first tried win a tie
+            better = mean >= best_mean
         else:
             better = visits > best_visits or (visits == best_visits and mean > best_mean)
         if better:

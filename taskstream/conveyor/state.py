@@ -13,6 +13,7 @@ import numpy as np
 
 from .actions import LOCATION_WORDS, location_index, location_name
 from .config import ConveyorConfig
+from .kernel import tiredness_after
 from .layout import (
     BELT,
     HUMAN_HAS_BOX,
@@ -112,7 +113,7 @@ class ConveyorState:
             human=HumanState(
                 pos=human["pos"],
                 has_box=human["has_box"],
-                tiredness=human["tiredness"],
+                tiredness=_snapped(human["tiredness"], human["time_since_rest"], config),
                 time_since_rest=human["time_since_rest"],
             ),
             robot=RobotState(pos=robot["pos"], has_box=robot["has_box"]),
@@ -121,7 +122,19 @@ class ConveyorState:
             time_step=data["time_step"],
         )
         validate_state(state, config)
+        check_history(state, config)
         return state
+
+
+def _snapped(tired, since, config: ConveyorConfig):
+    """A typed-in tiredness within TIREDNESS_TOLERANCE of the one its count implies is
+    taken as that value exactly, so the state is one the kernel can reach."""
+    if not _is_int(since) or since < 0 or not isinstance(tired, (int, float)):
+        return tired
+    implied = implied_tiredness(since, config)
+    if implied is not None and abs(tired - implied) <= TIREDNESS_TOLERANCE:
+        return implied
+    return tired
 
 
 def _expect_keys(where: str, data, keys: set[str]) -> None:
@@ -182,6 +195,56 @@ def validate_state(state: ConveyorState, config: ConveyorConfig) -> None:
         raise ValueError(f"human.time_since_rest: got {since!r}; allowed: an integer >= 0")
 
 
+#: How far a given tiredness may be from the one its count implies: a value typed to
+#: three decimals is read as the exact one.
+TIREDNESS_TOLERANCE = 5e-4
+
+
+def implied_tiredness(since_rest: int, config: ConveyorConfig) -> float | None:
+    """The tiredness a count of steps without rest implies (None for 0: after a rest it
+    depends on the tiredness before it)."""
+    if since_rest == 0:
+        return None
+    return float(tiredness_after(since_rest - 1, config.params()))
+
+
+def check_history(state: ConveyorState, config: ConveyorConfig) -> None:
+    """Refuse what no trial can reach: a tiredness its time since rest does not give, a
+    count longer than the trial so far, a human at the rest location who did not rest.
+
+    `ConveyorState.from_dict` applies it to every state handed in as JSON (the CLI's
+    decide, the envs' start states); states built in Python for what-if questions need
+    only `validate_state`."""
+    human = state.human
+    since, tired = human.time_since_rest, human.tiredness
+    if since > state.time_step:
+        raise ValueError(
+            f"human.time_since_rest: got {since} with time_step {state.time_step}; allowed: "
+            "at most time_step (the count starts at 0 with the trial)"
+        )
+    implied = implied_tiredness(since, config)
+    if implied is not None and abs(tired - implied) > TIREDNESS_TOLERANCE:
+        raise ValueError(
+            f"human.tiredness: got {tired!r} with human.time_since_rest {since}; allowed: "
+            f"{implied!r} (after a step without rest the tiredness follows from that count)"
+        )
+    if implied is None:
+        high = max(0.0, config.max_tiredness - config.rest_recovery)
+        integral = config.tiredness_values == "real" or float(tired).is_integer()
+        if tired > high or not integral:
+            kind = "a number" if config.tiredness_values == "real" else "an integer"
+            raise ValueError(
+                f"human.tiredness: got {tired!r} with human.time_since_rest 0; allowed: "
+                f"{kind} from 0 to {high} (a count of 0 follows a rest, which leaves at most "
+                "max_tiredness - rest_recovery)"
+            )
+    if config.resting == "at_rest_location" and human.pos == "rest" and since != 0:
+        raise ValueError(
+            f"human.time_since_rest: got {since} with human.pos 'rest'; allowed: 0 (a step "
+            "that ends at the rest location is a rest under resting = 'at_rest_location')"
+        )
+
+
 def encode(state: ConveyorState, n: int) -> np.ndarray:
     """The kernel's int64 row, shape [STATE_SIZE], for a validated state."""
     s = np.zeros(STATE_SIZE, dtype=np.int64)
@@ -224,4 +287,5 @@ __all__ = [
     "encode",
     "decode",
     "validate_state",
+    "check_history",
 ]

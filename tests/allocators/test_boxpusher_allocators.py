@@ -382,12 +382,6 @@ def test_decision_mean_an_unpulled_arm_counts_zero(model):
     assert robot * K + human == listed_legal(s)[5]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="DISAGREEMENT with BOXPUSHER.md: decision 'mean' breaks ties among pulled arms "
-    "towards the arm pulled last (best_root_action walks the edges newest first with a "
-    "strict >); the authors' 'first wins ties' plays the first listed arm",
-)
 def test_decision_mean_ties_go_to_the_first_listed_arm(model):
     """With no rollout and the root step's reward left out, every arm's mean is exactly 0:
     a tie of all the pulled arms and the unpulled ones (counting 0). The authors' code plays

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from taskstream.conveyor import ConveyorConfig, ConveyorModel, ConveyorState, HumanState, RobotState
-from taskstream.conveyor.state import decode, encode
+from taskstream.conveyor.state import decode, encode, implied_tiredness
 from tests.strategies import SIZES, configs, random_play, states
 
 
@@ -20,7 +20,7 @@ from tests.strategies import SIZES, configs, random_play, states
 @given(data=st.data())
 def test_dict_round_trip(data):
     config = data.draw(configs())
-    s = data.draw(states(config))
+    s = data.draw(states(config, reachable=True))
     assert ConveyorState.from_dict(s.to_dict(), config) == s
     assert ConveyorState.from_dict(json.loads(json.dumps(s.to_dict())), config) == s
     assert ConveyorModel(config).state_from_dict(s.to_dict()) == s
@@ -31,7 +31,7 @@ def test_dict_round_trip(data):
 def test_dict_round_trip_without_a_config(data):
     """Without a config the belt's length sets n and SPEC.md's limits apply."""
     config = data.draw(configs(default_rates=True))
-    s = data.draw(states(config))
+    s = data.draw(states(config, reachable=True))
     assert ConveyorState.from_dict(json.loads(json.dumps(s.to_dict()))) == s
 
 
@@ -77,15 +77,17 @@ def test_states_are_values():
 
 # --- rejections --------------------------------------------------------------------------
 
+CONFIG = ConveyorConfig(n=5)
 GOOD = ConveyorState(
     belt=(1, 0, 1, 0, 0),
-    human=HumanState(pos=2, has_box=False, tiredness=1.5, time_since_rest=4),
+    human=HumanState(
+        pos=2, has_box=False, tiredness=implied_tiredness(4, CONFIG), time_since_rest=4
+    ),
     robot=RobotState(pos="drop", has_box=True),
     packed=3,
     missed=1,
     time_step=9,
 ).to_dict()
-CONFIG = ConveyorConfig(n=5)
 
 
 def edited(path: str, value):
@@ -178,12 +180,11 @@ def test_from_dict_rejects_non_objects():
 
 
 def test_the_config_sets_the_limits():
-    data = edited("human.tiredness", 6.0)
+    bigger = ConveyorConfig(n=5, max_tiredness=8.0, failure_divisor=10.0)
+    data = edited("human.tiredness", implied_tiredness(4, bigger))
     with pytest.raises(ValueError, match="^human.tiredness"):
         ConveyorState.from_dict(data)  # SPEC.md's max_tiredness 4
-    assert ConveyorState.from_dict(
-        data, ConveyorConfig(n=5, max_tiredness=8.0, failure_divisor=10.0)
-    )
+    assert ConveyorState.from_dict(data, bigger)
     with pytest.raises(ValueError, match="^belt"):
         ConveyorState.from_dict(GOOD, ConveyorConfig(n=6))
 
@@ -207,3 +208,52 @@ def test_the_model_rejects_an_impossible_state_built_by_hand():
     short = ConveyorState(belt=(0,) * 4)
     with pytest.raises(ValueError, match="^belt"):
         model.transitions(short, "rest", "rest")
+
+
+# --- history: what no trial can reach ------------------------------------------------------
+
+
+def test_a_tiredness_its_count_does_not_give_is_refused_naming_both_fields():
+    with pytest.raises(ValueError) as err:
+        ConveyorState.from_dict(edited("human.tiredness", 1.5), CONFIG)
+    message = str(err.value)
+    assert message.startswith("human.tiredness: got 1.5 with human.time_since_rest 4")
+    assert repr(implied_tiredness(4, CONFIG)) in message and "\n" not in message
+
+
+def test_a_typed_in_tiredness_is_taken_as_the_value_its_count_gives():
+    typed = round(implied_tiredness(4, CONFIG), 3)
+    state = ConveyorState.from_dict(edited("human.tiredness", typed), CONFIG)
+    assert state.human.tiredness == implied_tiredness(4, CONFIG) != typed
+
+
+def test_after_a_rest_the_tiredness_is_at_most_what_a_rest_leaves():
+    rested = edited("human.time_since_rest", 0)
+    rested["human"]["tiredness"] = 0.4
+    assert ConveyorState.from_dict(rested, CONFIG).human.tiredness == 0.4
+    rested["human"]["tiredness"] = 1.2  # max_tiredness 4 - rest_recovery 3 = 1
+    with pytest.raises(ValueError, match=r"^human.tiredness: got 1.2 with human.time_since_rest 0"):
+        ConveyorState.from_dict(rested, CONFIG)
+
+
+def test_a_count_longer_than_the_trial_is_refused():
+    with pytest.raises(ValueError, match="^human.time_since_rest: got 4 with time_step 3"):
+        ConveyorState.from_dict(edited("time_step", 3), CONFIG)
+
+
+def test_the_authors_integer_tiredness_and_their_rest_location():
+    config = ConveyorConfig.preset("boxpusher", n=5)
+    data = edited("human.tiredness", 2)  # round(4 (1 - e^-0.6)): the count before the step
+    assert ConveyorState.from_dict(data, config).human.tiredness == 2
+    with pytest.raises(ValueError, match="^human.tiredness: got 1.5 with"):
+        ConveyorState.from_dict(edited("human.tiredness", 1.5), config)
+    at_rest = edited("human.pos", "rest")
+    at_rest["human"]["tiredness"] = 2
+    with pytest.raises(ValueError, match="^human.time_since_rest: got 4 with human.pos 'rest'"):
+        ConveyorState.from_dict(at_rest, config)
+
+
+def test_hand_built_states_for_what_if_questions_need_only_validity():
+    model = ConveyorModel(CONFIG)
+    odd = ConveyorState(belt=(0,) * 5, human=HumanState(pos=1, tiredness=3.5, time_since_rest=0))
+    assert sum(p for p, *_ in model.transitions(odd, "rest", "goto_2")) == pytest.approx(1.0)
