@@ -5,7 +5,7 @@
 
 Sections: simulator steps per second (compiled kernel and the friendly API),
 MCTS iterations per second (n = 5, 9, 13; random and heuristic rollouts), and the
-mean total reward reached at fixed time budgets per decision (n = 5, SPEC.md's
+mean total reward reached at fixed time budgets per decision (n = 5, docs/scenario.md's
 arrival sequence). Compare figures as ratios within one run; the machine is noisy.
 """
 
@@ -90,7 +90,7 @@ def search_speed(iterations: int, repeats: int) -> None:
     print()
 
 
-#: The MCTS variants of the quality table: SPEC.md's search with either rollout, and
+#: The MCTS variants of the quality table: docs/scenario.md's search with either rollout, and
 #: taskstream's tuned one (progressive widening and a smaller exploration constant).
 VARIANTS = {
     "random": {"rollout": "random"},

@@ -31,7 +31,7 @@ class TraceStep:
 
 @dataclass(frozen=True)
 class TrialRecord:
-    """Every metric of SPEC.md for one trial."""
+    """Every metric of docs/scenario.md for one trial."""
 
     total_reward: float
     packed: int

@@ -1,6 +1,6 @@
-"""A slow, plain reading of SPEC.md, to test the compiled kernel and rules against.
+"""A slow, plain reading of docs/scenario.md, to test the compiled kernel and rules against.
 
-Written from SPEC.md alone (not from the kernel), in the order SPEC.md gives:
+Written from docs/scenario.md alone (not from the kernel), in the order docs/scenario.md gives:
 human outcome, robot tentative outcome, collision, belt, counters, reward.
 Probabilities are exact fractions (of the float parameters' exact binary values);
 tiredness is the one real number and stays a float.
@@ -53,7 +53,7 @@ class _Outcome:
 
 
 def human_outcomes(config: ConveyorConfig, state: ConveyorState, action: int):
-    """[(probability, _Outcome)] of the human's action (SPEC.md step 1, without fatigue)."""
+    """[(probability, _Outcome)] of the human's action (step 1 of the rules, without fatigue)."""
     h, n = state.human, config.n
     fail = Fraction(h.tiredness) / Fraction(config.failure_divisor)
     stay = _Outcome(h.pos, h.has_box, failed=True)
@@ -85,7 +85,7 @@ def human_outcomes(config: ConveyorConfig, state: ConveyorState, action: int):
 
 
 def fatigue(config: ConveyorConfig, human: HumanState, rested: bool) -> tuple[float, int]:
-    """(tiredness, time_since_rest) after the step (SPEC.md step 1, fatigue)."""
+    """(tiredness, time_since_rest) after the step (docs/scenario.md step 1, fatigue)."""
     if rested:
         return max(0.0, human.tiredness - config.rest_recovery), 0
     since = human.time_since_rest + 1
@@ -184,14 +184,14 @@ def reward(config: ConveyorConfig, next_state: ConveyorState) -> float:
 
 
 def episode_score(deliveries, horizon: int, step_cost=1.0, delivery_reward=10.0) -> float:
-    """SPEC.md's check: -H * step_cost + delivery_reward * sum_k d_k (1/k + ... + 1/H)."""
+    """docs/scenario.md's check: -H * step_cost + delivery_reward * sum_k d_k (1/k + ... + 1/H)."""
     tail = [sum(1.0 / j for j in range(k, horizon + 1)) for k in range(1, horizon + 1)]
     return -horizon * step_cost + delivery_reward * sum(
         d * w for d, w in zip(deliveries, tail, strict=True)
     )
 
 
-# --- the paper's rule allocators (SPEC.md, "Allocators of the paper") -----------------------
+# --- the paper's rule allocators (docs/scenario.md, "The paper's allocators") ---
 
 
 def _chore(pos, has_box, belt, n) -> int | None:
@@ -244,7 +244,7 @@ def greedy_reference(config: ConveyorConfig, state: ConveyorState) -> tuple[int,
 # --- the authors' code's rules (the rule fields of ConveyorConfig) ----------------------------
 #
 # A second reading, of the paper authors' code's rules as the scenario's rule fields state
-# them: each field's default is SPEC.md's rule above, its other choice the authors'. The
+# them: each field's default is docs/scenario.md's rule above, its other choice the authors'. The
 # functions below follow any combination of the eight fields; with every field at its
 # default they give what `step_distribution` gives. Written from the table of rules, in
 # the same order: human outcome, robot tentative outcome, collision, belt, counters.
@@ -320,7 +320,7 @@ def fatigue_ruled(config: ConveyorConfig, human: HumanState, rested: bool) -> tu
     """Rule 4: (tiredness, time_since_rest) after the step.
 
     The formula max_tiredness * (1 - exp(-rate * k)) with k the count after the step
-    (SPEC.md) or before it (the authors'), rounded to the nearest integer or not. A
+    (docs/scenario.md) or before it (the authors'), rounded to the nearest integer or not. A
     rest removes rest_recovery, floored at 0, and sets the count to 0.
     """
     if rested:
@@ -343,7 +343,7 @@ def robot_outcomes_ruled(config: ConveyorConfig, state: ConveyorState, action: i
         return [(Fraction(1), _Outcome(REST, r.has_box))]
     if kind == "rest" and config.rest_location == "shared":
         return [(Fraction(1), _Outcome(REST, r.has_box))]
-    return robot_outcomes(config, state, action)  # SPEC.md's otherwise
+    return robot_outcomes(config, state, action)  # docs/scenario.md's otherwise
 
 
 def _collides(ho: _Outcome, ro: _Outcome) -> bool:
@@ -405,7 +405,7 @@ def step_distribution_ruled(
     return {s: p for s, p in dist.items() if p != 0}
 
 
-# --- the authors' rule allocators (BOXPUSHER.md, "The allocators as the code runs them") ---
+# --- the authors' rule allocators (docs/scenario.md, "The allocators as the code runs them") ---
 
 
 def legal_actions_authors(pos, has_box, belt, n) -> list[int]:

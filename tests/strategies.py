@@ -126,7 +126,7 @@ def assert_same_distribution(kernel_rows, reference: dict, tol: float = 1e-12) -
             continue
         assert len(match) == 1, f"next state {s} (p = {float(q)}): the model has {len(match)}"
         p, _ = unmatched.pop(match[0])
-        assert abs(p - float(q)) <= tol, f"{s}: model p = {p}, SPEC.md p = {float(q)}"
+        assert abs(p - float(q)) <= tol, f"{s}: model p = {p}, docs/scenario.md p = {float(q)}"
     assert not unmatched, (
-        f"the model lists next states SPEC.md does not: {list(unmatched.values())}"
+        f"the model lists next states docs/scenario.md does not: {list(unmatched.values())}"
     )

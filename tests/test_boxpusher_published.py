@@ -17,7 +17,7 @@ from tests import reference
 
 DATA = Path(__file__).parent / "data" / "boxpusher"
 FILES = ("random_n5", "greedy_n5", "mcts_heuristic_n5")
-#: Entries 1..30 of the authors' arrival list, step 1 first (BOXPUSHER.md, rule 8).
+#: Entries 1..30 of the authors' arrival list, step 1 first (docs/scenario.md, rule 8).
 ARRIVALS = "111111111111111011110111011101"
 TOL = 1e-9
 

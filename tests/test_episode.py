@@ -1,4 +1,4 @@
-"""`run_episode`: the score identity of SPEC.md, determinism under a seed, common random
+"""`run_episode`: the score identity of docs/scenario.md, determinism under a seed, common random
 numbers across allocators, and a record that agrees with its trace."""
 
 from __future__ import annotations

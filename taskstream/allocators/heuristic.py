@@ -45,7 +45,7 @@ class RuleAllocator(Allocator):
 
 
 class HeuristicAllocator(RuleAllocator):
-    """Algorithm 1 of the paper (SPEC.md's reading): rest when tired, chores first,
+    """Algorithm 1 of the paper (docs/scenario.md's reading): rest when tired, chores first,
     then the next-step cell of a box, the human's nearest its lr_bias."""
 
     name = "heuristic"

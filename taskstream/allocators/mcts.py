@@ -6,7 +6,7 @@ discounted rollout of random or heuristic (Algorithm 1) actions. The budget is
 a number of iterations (reproducible: the same seed gives the same decisions)
 or a wall-clock time limit per decision.
 
-`preset="boxpusher"` is the search as the paper's code runs it (BOXPUSHER.md): a
+`preset="boxpusher"` is the search as the paper's code runs it (docs/scenario.md): a
 one-level UCB1 bandit over the root's legal joint actions, each pull scored by one
 undiscounted 20-step rollout after the sampled successor, unpulled arms competing
 through a 0.1 floor, the decision by mean, 5,000 pulls. Each of those is an option
@@ -38,7 +38,7 @@ DECISIONS = {"visits": search.DECIDE_VISITS, "mean": search.DECIDE_MEAN}
 
 @dataclass(frozen=True)
 class MctsConfig:
-    """Settings of the search; SPEC.md's defaults."""
+    """Settings of the search; docs/scenario.md's defaults."""
 
     rollout: str = "random"
     iterations: int | None = None
@@ -158,7 +158,8 @@ class RootStats:
 
 
 class MctsAllocator(Allocator):
-    """UCB1 tree search over the (n + 4)^2 joint actions (SPEC.md, "MCTS")."""
+    """UCB1 tree search over the (n + 4)^2 joint actions (docs/scenario.md, "The paper's
+    allocators"); `preset="boxpusher"` is the authors' one-level bandit."""
 
     name = "mcts"
     OPTION_HELP = {

@@ -6,7 +6,7 @@ and the kernel's state rows; the only randomness is the Generator passed in.
 can keep a wall-clock deadline between calls and grow the tree.
 
 The search's settings travel as one float64 vector (`O_*` slots), so that the
-authors' variant (BOXPUSHER.md) is a set of values, not a second search: legal
+authors' variant (docs/scenario.md) is a set of values, not a second search: legal
 actions only, a one-level tree (max_depth 1), undiscounted values without the root
 step's reward, UCB1 with a floor for unpulled arms, the decision by mean.
 """

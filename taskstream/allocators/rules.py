@@ -1,7 +1,7 @@
-"""The paper's rule-based allocators (SPEC.md, "Allocators of the paper"), compiled.
+"""The paper's rule-based allocators (docs/scenario.md, "The paper's allocators"), compiled.
 
 One rule, `rule_choice`, serves the greedy policy, Algorithm 1 and the authors'
-versions of both (BOXPUSHER.md); a small float64 vector (`RuleSettings.vector()`)
+versions of both (docs/scenario.md); a small float64 vector (`RuleSettings.vector()`)
 says which variant. Each returns a joint action (robot, human) for a kernel state
 row. The one random choice a rule can make, "a uniformly random belt cell" for the
 robot, is returned as `RANDOM_CELL` rather than drawn here, so that exact
@@ -47,11 +47,11 @@ RULE_SIZE = 5
 
 @dataclass(frozen=True)
 class RuleSettings:
-    """Which variant of the rule-based allocator: SPEC.md's greedy by default."""
+    """Which variant of the rule-based allocator: docs/scenario.md's greedy by default."""
 
     target: str = "current_cell"
     """Where an idle agent is sent: the 'current_cell' of a box (the lowest occupied cell:
-    SPEC.md's greedy), or its 'next_step_cell' (where a box will be next step, the
+    docs/scenario.md's greedy), or its 'next_step_cell' (where a box will be next step, the
     human's nearest its lr_bias: Algorithm 1)."""
     entry_box: bool = False
     """The authors' code assumes a box just beyond the entry, so cell n-1 is always a
@@ -60,7 +60,7 @@ class RuleSettings:
     """The robot looks for a box cell the human is not sent to; the authors' code
     overwrites that search, so its robot always takes its fallback."""
     robot_fallback: str = "random_cell"
-    """Where the robot goes with no box cell: a 'random_cell' (SPEC.md), or the
+    """Where the robot goes with no box cell: a 'random_cell' (docs/scenario.md), or the
     'lowest_free_cell' the human is not sent to (the authors' goto_0, or goto_1)."""
     rest_threshold: float | None = None
     """The human rests at this tiredness or more; None: never (greedy)."""
@@ -97,10 +97,10 @@ class RuleSettings:
         return v
 
 
-#: SPEC.md's greedy policy and Algorithm 1.
+#: docs/scenario.md's greedy policy and Algorithm 1.
 SPEC_GREEDY = RuleSettings()
 SPEC_HEURISTIC = RuleSettings(target="next_step_cell", rest_threshold=3.0)
-#: The same two as the paper's code runs them (BOXPUSHER.md): its greedy is its
+#: The same two as the paper's code runs them (docs/scenario.md): its greedy is its
 #: heuristic without rests.
 BOXPUSHER_HEURISTIC = RuleSettings(
     target="next_step_cell",
@@ -125,7 +125,7 @@ def changed_options(settings: RuleSettings, base: RuleSettings) -> dict:
 
 @njit(cache=True, inline="always")
 def _chores(pos, has_box, belt, n):
-    """pickup / putdown / goto_drop by SPEC.md's shared rules, or -1 if none applies."""
+    """pickup / putdown / goto_drop by docs/scenario.md's shared rules, or -1 if none applies."""
     if can_pickup(pos, has_box, belt, n):
         return n  # pickup
     if can_putdown(pos, has_box, n):
@@ -190,7 +190,7 @@ def rule_choice(s, p, rule):
 
 @njit(cache=True, inline="always")
 def heuristic_choice(s, p, rest_threshold):
-    """Algorithm 1 (SPEC.md): `rule_choice` with next-step cells and a rest threshold."""
+    """Algorithm 1 (docs/scenario.md): `rule_choice` with next-step cells and a rest threshold."""
     rule = np.empty(RULE_SIZE, dtype=np.float64)
     rule[:] = _SPEC_GREEDY_VECTOR
     rule[R_TARGET] = 1
@@ -200,7 +200,7 @@ def heuristic_choice(s, p, rest_threshold):
 
 @njit(cache=True, inline="always")
 def greedy_choice(s, p):
-    """SPEC.md's greedy: chase the box that leaves soonest, at its current cell; blind to
+    """docs/scenario.md's greedy: chase the box that leaves soonest, at its current cell; blind to
     the human's tiredness and bias and to the belt's motion; the human never rests."""
     return rule_choice(s, p, _SPEC_GREEDY_VECTOR)
 

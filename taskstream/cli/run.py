@@ -26,7 +26,7 @@ from .common import (
     scenario_from_args,
 )
 
-#: (row key, column title) of the printed table, SPEC.md's metrics of a trial.
+#: (row key, column title) of the printed table, docs/scenario.md's metrics of a trial.
 METRICS = (
     ("total_reward", "total reward"),
     ("packed", "packed"),

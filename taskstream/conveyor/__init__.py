@@ -1,4 +1,4 @@
-"""The conveyor-belt scenario of SPEC.md: configuration, state, rules, arrivals, picture."""
+"""The conveyor-belt scenario (docs/scenario.md): configuration, state, rules, arrivals, picture."""
 
 from .actions import action_index, action_name, action_names
 from .arrivals import (

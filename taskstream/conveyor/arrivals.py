@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: SPEC.md's sequence: generated with p = 0.8, 26 arrivals in 30 steps.
+#: docs/scenario.md's sequence: generated with p = 0.8, 26 arrivals in 30 steps.
 PAPER_SEQUENCE = "111011111111110110111111111101"
-#: The paper's code's list, entries 1..30 (BOXPUSHER.md): 25 arrivals in 30 steps.
+#: The paper's code's list, entries 1..30 (docs/scenario.md): 25 arrivals in 30 steps.
 BOXPUSHER_SEQUENCE = "111111111111111011110111011101"
 #: Fixed sequences by name.
 NAMED_SEQUENCES = {"paper": PAPER_SEQUENCE, "boxpusher": BOXPUSHER_SEQUENCE}

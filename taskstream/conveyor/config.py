@@ -1,6 +1,6 @@
 """Every number and rule of the conveyor-belt scenario, in one validated, frozen value.
 
-The defaults are SPEC.md's. A rule that a study wants to vary is a field here,
+The defaults are docs/scenario.md's. A rule that a study wants to vary is a field here,
 never a constant in the kernel; the kernel reads them from `ConveyorConfig.params()`.
 Where the paper's published code follows another rule than its text, the rule is a
 field whose choices are named (`RULES`); `ConveyorConfig.preset("boxpusher")`
@@ -39,7 +39,7 @@ P_ROBOT_INVALID = 16
 P_COLLISION_TO = 17
 N_PARAMS = 18
 
-#: The choices of each rule field, the default (SPEC.md's) first, then the authors' code's.
+#: The choices of each rule field, the default (docs/scenario.md's) first, then the authors' code's.
 RULES: dict[str, tuple[str, ...]] = {
     "start": ("homes", "belt_and_rest"),
     "rest_location": ("in_place", "shared"),

@@ -1,6 +1,6 @@
-"""The rules of one step (SPEC.md, "One step, in this order"), compiled, written once.
+"""The rules of one step (docs/scenario.md, "One step, in order"), compiled, written once.
 
-Where the paper's code follows another rule than its text (BOXPUSHER.md), the rule
+Where the paper's code follows another rule than its text (docs/scenario.md), the rule
 is one small function below whose alternatives sit side by side, chosen by the
 configuration's rule code (`config.RULES`); the step calls the function.
 
@@ -99,8 +99,8 @@ def rest_location(n):
 def can_fail(s, human_action, p):
     """Whether tiredness can make this human action fail."""
     if p[P_HUMAN_FAILURES] == 0:
-        return True  # SPEC.md: every action
-    # BOXPUSHER.md: goto_i, goto_drop and a valid putdown; pickup and rest never fail.
+        return True  # the paper's text: every action
+    # the paper's code: goto_i, goto_drop and a valid putdown; pickup and rest never fail.
     n = belt_length(p)
     if human_action <= n + 1:
         return human_action != n
@@ -121,32 +121,32 @@ def human_fail_prob(s, human_action, p):
 def rest_destination(pos, n, p):
     """Where an agent's rest leaves it."""
     if p[P_REST_LOCATION] == 0:
-        return pos  # SPEC.md: rest keeps the agent where it is
-    return rest_location(n)  # BOXPUSHER.md: rest moves it to the shared location
+        return pos  # the paper's text: rest keeps the agent where it is
+    return rest_location(n)  # the paper's code: rest moves it to the shared location
 
 
 @njit(cache=True, inline="always")
 def is_resting(rest_took_effect, new_pos, n, p):
     """Whether the human recovers this step."""
     if p[P_RESTING] == 0:
-        return rest_took_effect  # SPEC.md: a rest action that did not fail
-    return new_pos == rest_location(n)  # BOXPUSHER.md: it ends the step at the rest location
+        return rest_took_effect  # the paper's text: a rest action that did not fail
+    return new_pos == rest_location(n)  # the paper's code: it ends the step at the rest location
 
 
 @njit(cache=True, inline="always")
 def robot_invalid_destination(pos, n, p):
     """Where a robot's pickup or putdown whose precondition fails leaves it."""
     if p[P_ROBOT_INVALID] == 0:
-        return pos  # SPEC.md: no effect
-    return rest_location(n)  # BOXPUSHER.md: sent to the rest location
+        return pos  # the paper's text: no effect
+    return rest_location(n)  # the paper's code: sent to the rest location
 
 
 @njit(cache=True, inline="always")
 def collision_destination(n, p):
     """Where a collision sends the robot."""
     if p[P_COLLISION_TO] == 0:
-        return n + 2  # SPEC.md: its home
-    return rest_location(n)  # BOXPUSHER.md: the rest location
+        return n + 2  # the paper's text: its home
+    return rest_location(n)  # the paper's code: the rest location
 
 
 @njit(cache=True, inline="always")
@@ -189,12 +189,12 @@ def robot_dest_prob(target, dest, p):
 @njit(cache=True, inline="always")
 def tiredness_after(since_rest_before, p):
     """Tiredness after a step without rest, from the time since rest before the step."""
-    # SPEC.md counts after the step; BOXPUSHER.md the count before it.
+    # The paper's text counts after the step, its code the count before it.
     count = since_rest_before + 1 if p[P_TIREDNESS_COUNT] == 0 else since_rest_before
     value = p[P_MAX_TIREDNESS] * (1.0 - math.exp(-p[P_FATIGUE_RATE] * count))
     if p[P_TIREDNESS_VALUES] == 0:
-        return value  # SPEC.md: real
-    return float(round(value))  # BOXPUSHER.md: Python's round, to the nearest integer
+        return value  # the paper's text: real
+    return float(round(value))  # the paper's code: Python's round, to the nearest integer
 
 
 @njit(cache=True, inline="always")

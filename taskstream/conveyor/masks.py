@@ -1,6 +1,6 @@
 """Which actions would do what they are named for, agent by agent.
 
-Every action is always allowed (SPEC.md, "Actions"); a mask only says which ones
+Every action is always allowed (docs/scenario.md, "Actions"); a mask only says which ones
 are not certain no-ops or pointless moves, so that a learner or a sampler need not
 waste steps on them. For either agent in a state:
 
@@ -14,7 +14,7 @@ waste steps on them. For either agent in a state:
 
 So a mask is never empty. The preconditions are the kernel's own predicates.
 
-`is_legal` is another, narrower notion, the authors' code's (BOXPUSHER.md): every
+`is_legal` is another, narrower notion, the authors' code's (docs/scenario.md): every
 goto and rest always, pickup and putdown only when their precondition holds. Their
 MCTS searches and samples only legal actions.
 """

@@ -53,7 +53,7 @@ class StepInfo:
 
 
 class ConveyorModel:
-    """The conveyor-belt MDP of SPEC.md for one configuration."""
+    """The conveyor-belt MDP of docs/scenario.md for one configuration."""
 
     def __init__(self, config: ConveyorConfig | None = None) -> None:
         self.config = config if config is not None else ConveyorConfig()
@@ -88,7 +88,7 @@ class ConveyorModel:
         return ConveyorState.initial(self.n, self.config.start)
 
     def reward(self, next_state: ConveyorState) -> float:
-        """SPEC.md's reward of the step that led to `next_state`."""
+        """docs/scenario.md's reward of the step that led to `next_state`."""
         c = self.config
         return -c.step_cost + c.delivery_reward * next_state.packed / next_state.time_step
 

@@ -1,4 +1,4 @@
-"""The ASCII picture of a state, on SPEC.md's grid (as in the paper's Fig. 2).
+"""The ASCII picture of a state, on docs/scenario.md's grid (as in the paper's Fig. 2).
 
 Row 0 is the belt (cell j at column j), row 1 the pickup locations, row 3 the
 human's home (column 0), the drop-off (column n // 2) and the robot's home

@@ -52,7 +52,7 @@ class RobotState:
 
 @dataclass(frozen=True)
 class ConveyorState:
-    """One state of the scenario (SPEC.md, "State"); hashable, comparable, immutable."""
+    """One state of the scenario (docs/scenario.md, "State"); hashable, comparable, immutable."""
 
     belt: tuple[int, ...]
     """belt[j] is 1 if a box is at cell j; cell 0 is where boxes leave."""
@@ -95,7 +95,7 @@ class ConveyorState:
     def from_dict(cls, data: dict, config: ConveyorConfig | None = None) -> ConveyorState:
         """Parse the JSON shape; reject anything impossible with the offending field named.
 
-        Without `config`, the belt's length sets n and the other limits are SPEC.md's.
+        Without `config`, the belt's length sets n and the other limits are docs/scenario.md's.
         """
         _expect_keys("state", data, {"time_step", "belt", "packed", "missed", "human", "robot"})
         belt = data["belt"]

@@ -62,7 +62,7 @@ def make_config(fields: dict) -> ConveyorConfig:
 
 
 def observation_space(config: ConveyorConfig) -> spaces.Dict:
-    """The whole SPEC.md state as a Dict space (keys documented in docs/envs.md).
+    """The whole docs/scenario.md state as a Dict space (keys documented in docs/envs.md).
 
     Positions use the kernel's location indices (cells 0..n-1, drop n, human home
     n+1, robot home n+2, and the shared rest location n+3 under rules that have it).

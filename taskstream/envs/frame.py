@@ -1,4 +1,4 @@
-"""An RGB frame of a state on SPEC.md's drawing grid, drawn with NumPy alone.
+"""An RGB frame of a state on docs/scenario.md's drawing grid, drawn with NumPy alone.
 
 The grid has n columns and 4 rows of `CELL` pixels: row 0 the belt (a box is a
 brown square on a dark cell), row 1 the pickup locations, row 2 a bar showing the

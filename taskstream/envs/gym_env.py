@@ -18,7 +18,7 @@ from .core import (
 
 
 class ConveyorEnv(gym.Env):
-    """A human and a robot unload boxes from a conveyor belt (SPEC.md), one joint action a step.
+    """A human and a robot unload boxes from a belt (docs/scenario.md), a joint action a step.
 
     ## Description
 
@@ -67,7 +67,7 @@ class ConveyorEnv(gym.Env):
 
     ## Rewards
 
-    SPEC.md's: r_t = -step_cost + delivery_reward * packed_t / t (defaults -1 and
+    docs/scenario.md's: r_t = -step_cost + delivery_reward * packed_t / t (defaults -1 and
     10), t counted from 1, so the sum over an episode is the paper's score.
 
     ## Starting State
@@ -88,7 +88,7 @@ class ConveyorEnv(gym.Env):
     `gymnasium.make("taskstream/Conveyor-v0", render_mode=None, arrivals="bernoulli",
     **fields)`: `fields` are `ConveyorConfig`'s (n, lr_bias, p_arrival, horizon,
     max_tiredness, ...); `arrivals` is "bernoulli" (Bernoulli(p_arrival) draws),
-    "paper" (SPEC.md's fixed sequence), a 0/1 string or list, or an arrival source.
+    "paper" (docs/scenario.md's fixed sequence), a 0/1 string or list, or an arrival source.
     `render_mode` "ansi" gives the ASCII picture, "rgb_array" a drawn frame
     (uint8 [128, 32 n, 3]).
 

@@ -29,7 +29,7 @@ _ROW = {"robot": ROBOT, "human": HUMAN}
 
 
 class ConveyorParallelEnv(ParallelEnv):
-    """Two agents, "robot" and "human", on SPEC.md's conveyor; one shared team reward.
+    """Two agents, "robot" and "human", on docs/scenario.md's conveyor; one shared team reward.
 
     The dynamics, reward, start and end are those of `ConveyorEnv` (see its
     docstring and docs/envs.md): a step takes both agents' actions and makes one
@@ -40,7 +40,7 @@ class ConveyorParallelEnv(ParallelEnv):
     - observation `{"observation": <the whole state, ConveyorEnv's Dict>,
       "action_mask": MultiBinary(n + 4)}`, the mask marking the actions that would
       do what they are named for (`taskstream.conveyor.masks`; rest always);
-    - reward SPEC.md's r_t, the same for both; `terminations` always False,
+    - reward docs/scenario.md's r_t, the same for both; `terminations` always False,
       `truncations` True after `horizon` steps, when both agents leave `agents`.
 
     `state()` is the global state, one float64 vector in `state_space` (a `Box`):

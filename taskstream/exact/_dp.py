@@ -14,7 +14,7 @@ Successors come from the kernel's independent factors (`human_outcomes`,
 
 Many of a state's (human action, human outcome) pairs lead to the same human result:
 failing is failing whatever the action, and every goto that lands on cell c lands on
-cell c. SPEC.md's step order (the human first; the robot's tentative outcome from the
+cell c. docs/scenario.md's step order (the human first; the robot's tentative outcome from the
 state alone; then collision and belt) makes a successor depend on the human's part
 only through that result, and the successor with the robot resting shows the whole
 result. So the pairs are grouped by that successor (`_human_effects`) and the robot's

@@ -3,7 +3,7 @@ values of the paper's allocators, without sampling noise.
 
 `solve(config, sequence)` runs the forward pass (the states reachable at each stage
 under any joint action and either arrival) and one backward pass that computes all
-values at once. The score is SPEC.md's undiscounted total over the horizon, rewritten
+values at once. The score is docs/scenario.md's undiscounted total over the horizon, rewritten
 per delivery: a box delivered at step k earns delivery_reward * (1/k + ... + 1/H), and
 -step_cost * H is added once. The rewrite is exact for that total only (not for a
 discounted sum, nor for a horizon other than the configuration's).
@@ -141,7 +141,7 @@ def solve(
 
     `sequence`: a fixed arrival sequence (0/1 bits, step 1 first, at least horizon long)
     for the clairvoyant bound and the fixed-sequence values, or None. `greedy` and
-    `heuristic` are the variants of the two rules evaluated (SPEC.md's by default).
+    `heuristic` are the variants of the two rules evaluated (docs/scenario.md's by default).
     `progress(phase, done, total)` is called after every stage.
     """
     check_size(config, max_table_states)

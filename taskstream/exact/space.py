@@ -1,6 +1,6 @@
 """The finite state space of dynamic programming: which states exist, and their indices.
 
-With the reward rewritten per delivery (SPEC.md: the total is
+With the reward rewritten per delivery (docs/scenario.md: the total is
 -step_cost * H + delivery_reward * sum_k d_k (1/k + ... + 1/H)), `packed` and `missed`
 need not be part of the state, and the time step is the stage. What remains takes
 finitely many values: positions, boxes held, the belt's bits, and the human's

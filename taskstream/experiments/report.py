@@ -182,7 +182,7 @@ def paper_table_blocks(cells: list[Cell]) -> list[Block]:
         Block(
             "p",
             "Ours: mean ± half-width of the 95% Student-t interval over trials. Paper: as "
-            "published (SPEC.md). 'rests' counts rest actions of both agents.",
+            "published. 'rests' counts rest actions of both agents.",
         )
     )
     for table in PAPER_TABLES:

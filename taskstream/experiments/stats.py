@@ -1,7 +1,7 @@
 """Means with Student-t intervals, paired differences with their t-tests, and two-sample
 tests against published trials.
 
-SPEC.md: intervals are 95% intervals of the mean over trials (Student t). Trials of
+docs/scenario.md: intervals are 95% intervals of the mean over trials (Student t). Trials of
 two allocators with the same index share their environment randomness (seeds.py),
 so allocators are compared by the mean of their per-trial differences. Published
 trials share nothing with ours, so they are compared as independent samples.

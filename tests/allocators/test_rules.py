@@ -1,4 +1,4 @@
-"""The paper's rule allocators (SPEC.md, "Allocators of the paper"): each branch of
+"""The paper's rule allocators (docs/scenario.md, "Allocators of the paper"): each branch of
 Algorithm 1 and of greedy by hand, then agreement with tests/reference.py on many states."""
 
 from __future__ import annotations

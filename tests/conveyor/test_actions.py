@@ -1,4 +1,4 @@
-"""Action and location names and indices (the encoding SPEC.md's actions use)."""
+"""Action and location names and indices (the encoding docs/scenario.md's actions use)."""
 
 from __future__ import annotations
 

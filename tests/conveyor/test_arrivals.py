@@ -1,4 +1,4 @@
-"""Arrival sources: SPEC.md's fixed sequence, seeded Bernoulli draws, parsing and errors."""
+"""Arrival sources: the paper's fixed sequence, seeded Bernoulli draws, parsing and errors."""
 
 from __future__ import annotations
 

@@ -39,7 +39,7 @@ def _on_alone(field: str, n: int) -> ConveyorConfig:
 
 
 def _off_alone(field: str, n: int) -> ConveyorConfig:
-    """The preset with one field back at SPEC.md's value (without a shared rest location,
+    """The preset with one field back at docs/scenario.md's value (without a shared rest location,
     resting can only be by the rest action)."""
     values = {field: RULES[field][0]}
     if field == "rest_location":
@@ -334,7 +334,7 @@ def test_pickup_and_rest_never_fail_under_moves_and_putdown(since, tired):
     assert nxt.human.has_box and nxt.belt == (0, 0, 0, 0, 0)
     (nxt,) = dist(PRESET5, s, "rest", "rest")
     assert nxt.human.pos == "rest"
-    # under every_action (SPEC.md's) the same pickup fails with tiredness / 10
+    # under every_action (docs/scenario.md's) the same pickup fails with tiredness / 10
     every = ConveyorModel(_off_alone("human_failures", 5))
     d = dist(every, s, "rest", "pickup")
     assert_probs(marginal(d, lambda x: x.human.has_box), {True: 1 - tired / 10, False: tired / 10})

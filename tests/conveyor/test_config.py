@@ -1,4 +1,4 @@
-"""`ConveyorConfig`: SPEC.md's defaults, validation naming the field, the kernel's vector."""
+"""`ConveyorConfig`: the defaults, validation naming the field, the kernel's vector."""
 
 from __future__ import annotations
 

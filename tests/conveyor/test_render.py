@@ -1,4 +1,4 @@
-"""The ASCII picture puts boxes X, the human H, the robot R and the drop-off D on SPEC.md's
+"""The ASCII picture puts boxes X, the human H, the robot R and the drop-off D on docs/scenario.md's
 grid: belt cell j at (j, 0), pickup j at (j, 1), HUMAN_HOME (0, 3), DROP (n // 2, 3),
 ROBOT_HOME (n - 1, 3)."""
 

@@ -1,5 +1,5 @@
 """`ConveyorModel.step`: its draws follow `transitions`, its events tell the truth, and the
-invariants of SPEC.md hold along random play."""
+invariants of docs/scenario.md hold along random play."""
 
 from __future__ import annotations
 
@@ -131,7 +131,7 @@ def test_draws_per_step_do_not_depend_on_the_actions(data):
 @settings(max_examples=60, deadline=None)
 @given(data=st.data())
 def test_sampled_steps_and_their_events_are_possible(data):
-    """Each sampled (next state, collision, failure) has positive probability in SPEC.md, and
+    """Each sampled (next state, collision, failure) has positive probability by the rules, and
     the other events agree with the change of state."""
     config = data.draw(configs())
     s = data.draw(states(config))

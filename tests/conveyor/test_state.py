@@ -29,7 +29,7 @@ def test_dict_round_trip(data):
 @settings(max_examples=100, deadline=None)
 @given(data=st.data())
 def test_dict_round_trip_without_a_config(data):
-    """Without a config the belt's length sets n and SPEC.md's limits apply."""
+    """Without a config the belt's length sets n and docs/scenario.md's limits apply."""
     config = data.draw(configs(default_rates=True))
     s = data.draw(states(config, reachable=True))
     assert ConveyorState.from_dict(json.loads(json.dumps(s.to_dict()))) == s
@@ -183,7 +183,7 @@ def test_the_config_sets_the_limits():
     bigger = ConveyorConfig(n=5, max_tiredness=8.0, failure_divisor=10.0)
     data = edited("human.tiredness", implied_tiredness(4, bigger))
     with pytest.raises(ValueError, match="^human.tiredness"):
-        ConveyorState.from_dict(data)  # SPEC.md's max_tiredness 4
+        ConveyorState.from_dict(data)  # docs/scenario.md's max_tiredness 4
     assert ConveyorState.from_dict(data, bigger)
     with pytest.raises(ValueError, match="^belt"):
         ConveyorState.from_dict(GOOD, ConveyorConfig(n=6))

@@ -1,4 +1,4 @@
-"""`ConveyorModel.transitions`: hand-worked cases of SPEC.md, and exact agreement with
+"""`ConveyorModel.transitions`: hand-worked cases of docs/scenario.md, and exact agreement with
 the plain reading in tests/reference.py on many generated states."""
 
 from __future__ import annotations

@@ -55,7 +55,7 @@ def _actions(n, steps, seed):
 
 
 def _model_trajectory(kwargs, actions, seed):
-    """SPEC.md's model driven by default_rng(seed): arrivals drawn first, then each step."""
+    """The model driven by default_rng(seed): arrivals drawn first, then each step."""
     kwargs = dict(kwargs)
     source = kwargs.pop("arrivals", "bernoulli")
     model = ConveyorModel(ConveyorConfig(**kwargs))

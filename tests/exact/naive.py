@@ -1,6 +1,6 @@
 """Slow, obvious expectimax over `ConveyorModel.transitions`, for tiny instances.
 
-It scores SPEC.md's reward as written (r_t = -step_cost + delivery_reward * packed_t / t,
+It scores docs/scenario.md's reward as written (r_t = -step_cost + delivery_reward * packed_t / t,
 packed kept in the state), so it checks the per-delivery rewrite of the fast path too.
 """
 
