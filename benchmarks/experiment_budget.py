@@ -47,10 +47,11 @@ def main() -> None:
         rows = [run_trial(t) for t in cell[: args.sample]]
         per_trial = (time.process_time() - tic) / len(rows)
         decision = sum(r["decision_seconds"] for r in rows) / len(rows)
-        total += per_trial * spec.trials
+        trials = spec.trials_of(allocator)
+        total += per_trial * trials
         print(
             f"{scenario.name:<10} {allocator.label:<28} {per_trial:9.3f} {decision:11.4f} "
-            f"{per_trial * spec.trials:9.1f}"
+            f"{per_trial * trials:9.1f}"
         )
     print(
         f"{spec.n_trials} trials: {total:.0f} CPU s in all, about {total / args.jobs / 60:.1f} "

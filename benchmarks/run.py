@@ -59,8 +59,9 @@ def simulator(seconds: float) -> None:
 def _mid_episode_state(model: ts.ConveyorModel):
     """A state from step 10 of a heuristic trial: a realistic, non-trivial root."""
     record = run_episode(
-        model, ts.make_allocator("heuristic", model), "paper", seed=0, horizon=10, trace=True
-    )
+        model, ts.make_allocator("heuristic", model, seed=0), "paper", seed=0, horizon=10,
+        trace=True,
+    )  # fmt: skip
     return record.trace[-1].next_state
 
 
@@ -69,24 +70,26 @@ def search_speed(iterations: int, repeats: int) -> None:
         f"## MCTS iterations per second (one core, {iterations:,} iterations a search, "
         f"median of {repeats}, from a mid-episode state)"
     )
-    print(f"{'n':>3} {'rollout':>10} {'iterations/s':>14} {'tree nodes':>11}")
+    print("search 'spec': the paper's text (a tree); 'boxpusher': the authors' flat bandit")
+    print(f"{'n':>3} {'search':>10} {'rollout':>10} {'iterations/s':>14} {'tree nodes':>11}")
     for n in (5, 9, 13):
-        model = ts.ConveyorModel(ts.ConveyorConfig(n=n))
-        state = _mid_episode_state(model)
-        for rollout in ("random", "heuristic"):
-            allocator = ts.make_allocator(
-                "mcts", model, seed=0, rollout=rollout, iterations=iterations
-            )
-            allocator.act(state)  # compile / load from cache
-            rates = []
-            for _ in range(repeats):
-                tic = time.perf_counter()
-                allocator.act(state)
-                rates.append(iterations / (time.perf_counter() - tic))
-            print(
-                f"{n:>3} {rollout:>10} {statistics.median(rates):>14,.0f} "
-                f"{allocator.last.nodes:>11,}"
-            )
+        for preset in ("spec", "boxpusher"):
+            model = ts.ConveyorModel(ts.ConveyorConfig.preset(preset, n=n))
+            state = _mid_episode_state(model)
+            for rollout in ("random", "heuristic"):
+                allocator = ts.make_allocator(
+                    "mcts", model, seed=0, preset=preset, rollout=rollout, iterations=iterations
+                )
+                allocator.act(state)  # compile / load from cache
+                rates = []
+                for _ in range(repeats):
+                    tic = time.perf_counter()
+                    allocator.act(state)
+                    rates.append(iterations / (time.perf_counter() - tic))
+                print(
+                    f"{n:>3} {preset:>10} {rollout:>10} {statistics.median(rates):>14,.0f} "
+                    f"{allocator.last.nodes:>11,}"
+                )
     print()
 
 
