@@ -38,7 +38,7 @@ class ConveyorEnv(gym.Env):
     | n | pickup | take the box at the agent's cell, if any and hands are free |
     | n+1 | goto_drop | move to the drop-off |
     | n+2 | putdown | deliver the box held, if at the drop-off |
-    | n+3 | rest | the human recovers tiredness; the robot stays |
+    | n+3 | rest | the human recovers tiredness; the robot stays (or both go to the rest location) |
 
     Every action is always legal; one whose precondition fails does nothing.
     Action names (`("goto_2", "rest")`) are accepted too. `info["action_mask"]` is
@@ -49,20 +49,21 @@ class ConveyorEnv(gym.Env):
     ## Observation Space
 
     A `Dict` holding the whole state; positions are location indices (cells
-    0..n-1, drop-off n, human's home n+1, robot's home n+2):
+    0..n-1, drop-off n, human's home n+1, robot's home n+2, and the shared rest
+    location n+3 under rules that have one: L = n + 4 then, else n + 3):
 
     | key | space | meaning |
     |---|---|---|
     | belt | MultiBinary(n) | 1 where a box is; cell 0 is where boxes leave |
     | human_has_box | Discrete(2) | the human holds a box |
     | human_lr_bias | Discrete(n) | the cell the human drifts towards (fixed) |
-    | human_pos | Discrete(n + 3) | the human's location (never n+2) |
+    | human_pos | Discrete(L) | the human's location (never n+2) |
     | human_tiredness | Box(0, max_tiredness, (1,)) float64 | P(fail) = it / failure_divisor |
     | human_time_since_rest | Discrete(horizon + 1) | steps since the last rest |
     | missed | Discrete(horizon + 1) | boxes lost off the belt |
     | packed | Discrete(horizon + 1) | boxes delivered |
     | robot_has_box | Discrete(2) | the robot holds a box |
-    | robot_pos | Discrete(n + 3) | the robot's location (never n+1) |
+    | robot_pos | Discrete(L) | the robot's location (never n+1) |
     | time_step | Discrete(horizon + 1) | steps taken so far |
 
     ## Rewards
