@@ -57,7 +57,12 @@ STATE_KEYS = (
 
 
 def make_config(fields: dict) -> ConveyorConfig:
-    """The scenario from an env's keyword arguments; an unknown one is a ValueError."""
+    """The scenario from an env's keyword arguments (`preset="boxpusher"` starts from the
+    authors' rules); an unknown one is a ValueError."""
+    fields = dict(fields)
+    preset = fields.pop("preset", None)
+    if preset is not None:
+        return ConveyorConfig.preset(preset, **fields)
     return ConveyorConfig.from_dict(fields)
 
 

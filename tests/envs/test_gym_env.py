@@ -24,6 +24,7 @@ CONFIGS = [
     {},
     {"n": 1, "horizon": 5, "arrivals": "paper"},
     {"n": 9, "lr_bias": 4, "horizon": 12, "p_arrival": 0.5},
+    {"preset": "boxpusher", "n": 5, "arrivals": "boxpusher"},  # the authors' rules
 ]
 
 
@@ -58,7 +59,8 @@ def _model_trajectory(kwargs, actions, seed):
     """The model driven by default_rng(seed): arrivals drawn first, then each step."""
     kwargs = dict(kwargs)
     source = kwargs.pop("arrivals", "bernoulli")
-    model = ConveyorModel(ConveyorConfig(**kwargs))
+    preset = kwargs.pop("preset", "spec")
+    model = ConveyorModel(ConveyorConfig.preset(preset, **kwargs))
     rng = np.random.default_rng(seed)
     bits = make_arrivals(source, model.config.p_arrival).draw(model.config.horizon, rng)
     state, states, rewards = model.initial_state(), [], []
