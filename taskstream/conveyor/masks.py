@@ -31,16 +31,19 @@ ROBOT = 0
 HUMAN = 1
 
 
+@njit(cache=True, inline="always")
+def agent_place(s, agent):
+    """(position, has_box) of `agent` in row `s`."""
+    if agent == ROBOT:
+        return s[ROBOT_POS], s[ROBOT_HAS_BOX]
+    return s[HUMAN_POS], s[HUMAN_HAS_BOX]
+
+
 @njit(cache=True)
 def action_mask(s, agent, p, out):
     """Write into `out` [n + 4] (int8) 1 for each useful action of `agent` in row `s`."""
     n = np.int64(p[P_N])
-    if agent == ROBOT:
-        pos = s[ROBOT_POS]
-        has_box = s[ROBOT_HAS_BOX]
-    else:
-        pos = s[HUMAN_POS]
-        has_box = s[HUMAN_HAS_BOX]
+    pos, has_box = agent_place(s, agent)
     for cell in range(n):
         out[cell] = 0 if pos == cell else 1
     out[n] = 1 if can_pickup(pos, has_box, s[BELT], n) else 0
@@ -54,12 +57,7 @@ def action_mask(s, agent, p, out):
 def is_legal(s, agent, action, p):
     """Whether `action` is legal for `agent` in row `s` in the authors' sense."""
     n = np.int64(p[P_N])
-    if agent == ROBOT:
-        pos = s[ROBOT_POS]
-        has_box = s[ROBOT_HAS_BOX]
-    else:
-        pos = s[HUMAN_POS]
-        has_box = s[HUMAN_HAS_BOX]
+    pos, has_box = agent_place(s, agent)
     if action == n:
         return can_pickup(pos, has_box, s[BELT], n)
     if action == n + 2:
