@@ -129,54 +129,87 @@ def _option_parser(default):
     return str
 
 
-def add_allocator_flags(parser: argparse.ArgumentParser, allocator: str | None) -> None:
-    """Flags for the chosen allocator's keyword options (shown by --help once it is chosen)."""
-    if allocator is None:
-        return
-    try:
-        options = allocator_options(allocator)
-    except ValueError:
-        return  # reported when the allocator is built
-    group = parser.add_argument_group(f"options of allocator {allocator!r}")
-    helps = allocator_option_help(allocator)
+def add_allocator_flags(parser: argparse.ArgumentParser, allocator: str | list[str] | None) -> None:
+    """Flags for the chosen allocators' keyword options (shown by --help once chosen); an
+    option several allocators share is one flag."""
+    names = [allocator] if isinstance(allocator, str) else list(allocator or [])
     flags = {}
-    for name, default in options.items():
-        flag = _flag(name)
-        if flag in parser._option_string_actions:  # taken by the command (e.g. --arrivals)
-            flag = _flag(f"allocator_{name}")
-        flags[name] = flag
-        group.add_argument(
-            flag,
-            dest=f"option_{name}",
-            type=_option_parser(default),
-            default=None,
-            metavar="VALUE",
-            help=f"{helps.get(name, '')} (default {default})".strip(),
-        )
-    parser.set_defaults(allocator_flags=flags)
+    for name in names:
+        try:
+            options = allocator_options(name)
+        except ValueError:
+            continue  # reported when the allocator is built
+        fresh = {k: v for k, v in options.items() if k not in flags}
+        if not fresh:
+            continue
+        group = parser.add_argument_group(f"options of allocator {name!r}")
+        helps = allocator_option_help(name)
+        for option, default in fresh.items():
+            flag = _flag(option)
+            if flag in parser._option_string_actions:  # taken by the command (--arrivals)
+                flag = _flag(f"allocator_{option}")
+            flags[option] = flag
+            group.add_argument(
+                flag,
+                dest=f"option_{option}",
+                type=_option_parser(default),
+                default=None,
+                metavar="VALUE",
+                help=f"{helps.get(option, '')} (default {default})".strip(),
+            )
+    if flags:
+        parser.set_defaults(allocator_flags=flags)
 
 
-def allocator_from_args(args: argparse.Namespace, model: ConveyorModel, seed: int | None):
-    options = {
+def flag_options(args: argparse.Namespace) -> dict:
+    """The allocator options given as flags."""
+    return {
         key[len("option_") :]: value
         for key, value in vars(args).items()
         if key.startswith("option_") and value is not None
     }
+
+
+def allocator_from_args(
+    args: argparse.Namespace,
+    model: ConveyorModel,
+    seed: int | None,
+    name: str | None = None,
+    options: dict | None = None,
+):
+    """Build `name` (default --allocator) with `options` (default: the option flags)."""
+    name = args.allocator if name is None else name
+    options = flag_options(args) if options is None else options
     preset = getattr(args, "preset", None)
     try:
-        return make_allocator(args.allocator, model, seed=seed, preset=preset, **options)
+        return make_allocator(name, model, seed=seed, preset=preset, **options)
     except ValueError as err:
-        name, _, reason = str(err).partition(": ")
-        if name in options:
-            flag = getattr(args, "allocator_flags", {}).get(name, _flag(name))
+        option, _, reason = str(err).partition(": ")
+        if option in options:
+            flag = getattr(args, "allocator_flags", {}).get(option, _flag(option))
             raise CliError(f"{flag}: {reason}") from None
-        if name in ConveyorConfig.field_names() or name == "preset":
-            raise CliError(f"{_flag(name)}: {reason}") from None  # a limit on the scenario
+        if option in ConveyorConfig.field_names() or option == "preset":
+            raise CliError(f"{_flag(option)}: {reason}") from None  # a limit on the scenario
         raise CliError(str(err)) from None
 
 
-def add_scenario_and_allocator(parser: argparse.ArgumentParser, argv: list[str], default: str):
-    """--allocator, the scenario's flags, and the chosen allocator's own flags."""
+def parse_option_value(name: str, option: str, text: str):
+    """An option written as text (`NAME,key=value`), typed by the option's default."""
+    try:
+        default = allocator_options(name)[option]
+    except (ValueError, KeyError):
+        return _option_parser(None)(text)  # unknown: reported when the allocator is built
+    try:
+        return _option_parser(default)(text)
+    except argparse.ArgumentTypeError as err:
+        raise CliError(f"{name},{option}={text}: {err}") from None
+
+
+def add_scenario_and_allocator(
+    parser: argparse.ArgumentParser, argv: list[str], default: str, names: list[str] | None = None
+):
+    """--allocator, the scenario's flags, and the chosen allocator's own flags (or those of
+    `names`, the allocators a command runs instead)."""
     parser.add_argument(
         "--allocator",
         default=default,
@@ -184,7 +217,7 @@ def add_scenario_and_allocator(parser: argparse.ArgumentParser, argv: list[str],
         f"(default {default}); with it given, --help lists its options",
     )
     add_scenario_flags(parser)
-    add_allocator_flags(parser, pre_parse_allocator(argv) or default)
+    add_allocator_flags(parser, names or pre_parse_allocator(argv) or default)
 
 
 def pre_parse_allocator(argv: list[str]) -> str | None:
