@@ -63,7 +63,8 @@ def add_parser(commands, argv: list[str]) -> None:
         "report",
         help="write the report (Markdown, HTML, PNG figures) of a results database",
         description="Write report.md, report.html and the figures: the paper's tables with "
-        "ours beside them, paired differences, Fig. 3 and Fig. 4.",
+        "ours beside them, paired differences, Fig. 3 and Fig. 4, and a viewer of each cell's "
+        "best, median and worst trial.",
     )
     report.add_argument("results", metavar="RESULTS", help="the SQLite results database")
     report.add_argument(
@@ -74,6 +75,12 @@ def add_parser(commands, argv: list[str]) -> None:
     )
     report.add_argument(
         "--experiment", default=None, help="which experiment, if the database holds several"
+    )
+    report.add_argument(
+        "--no-viewers",
+        action="store_true",
+        help="skip the episode viewers of each cell's best, median and worst trial (their "
+        "replays run the allocator again: MCTS takes a while)",
     )
     report.set_defaults(handler=report_command)
 
@@ -152,7 +159,7 @@ def report_command(args: argparse.Namespace) -> int:
     if not rows:
         raise CliError(f"RESULTS: {args.results} holds no trials")
     out = Path(args.out) if args.out else _beside(args.results, "-report")
-    files = write_report(rows, out, exact=exact)
+    files = write_report(rows, out, exact=exact, viewers=not args.no_viewers)
     print(f"report: {files.html} (and {files.markdown.name}, {len(files.figures)} figures)")
     return 0
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import re
 import textwrap
 from collections import defaultdict
 from dataclasses import dataclass
@@ -503,6 +504,17 @@ _CSS = (
 )
 
 
+_LINK = re.compile(r"\[([^\]]+)\]\(([^)\s]+)\)")
+
+
+def _cell_html(text: str) -> str:
+    """A table cell; one that is exactly a Markdown link [text](path) becomes a link."""
+    match = _LINK.fullmatch(text)
+    if match is None:
+        return html.escape(text)
+    return f'<a href="{html.escape(match[2])}">{html.escape(match[1])}</a>'
+
+
 def render_html(blocks: list[Block], title: str) -> str:
     e = html.escape
     out = [
@@ -522,7 +534,7 @@ def render_html(blocks: list[Block], title: str) -> str:
             out.append("<table><thead><tr>" + "".join(f"<th>{e(c)}</th>" for c in b.header))
             out.append("</tr></thead><tbody>")
             for row in b.rows:
-                out.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
+                out.append("<tr>" + "".join(f"<td>{_cell_html(c)}</td>" for c in row) + "</tr>")
             out.append("</tbody></table>")
     out.append("</body></html>")
     return "\n".join(out)
@@ -727,10 +739,12 @@ def write_report(
     *,
     title: str | None = None,
     exact: dict[str, dict] | None = None,
+    viewers: bool = True,
 ) -> ReportFiles:
     """Write report.md, report.html and the figures of one experiment's rows.
 
     `exact`: scenario -> `taskstream.exact.exact_values` dict, for the optimality gaps.
+    `viewers`: replay each cell's best, median and worst trial into viewers/*.html.
     """
     if not rows:
         raise ValueError("report: no trials to report; run the experiment first")
@@ -755,6 +769,8 @@ def write_report(
     blocks += exact_published_blocks(cells, exact or {})
     blocks += exact_blocks(cells, exact or {})
     blocks += summary_blocks(cells)
+    if viewers:
+        blocks += viewer_blocks(cells, out)
     blocks += paired_blocks(cells)
 
     figures = []
@@ -794,6 +810,28 @@ def write_report(
     page = out / "report.html"
     page.write_text(render_html(blocks, title), encoding="utf-8")
     return ReportFiles(md, page, tuple(figures))
+
+
+def viewer_blocks(cells: list[Cell], out: Path) -> list[Block]:
+    """Links to the episode viewer of each cell's best, median and worst trial."""
+    from .viewers import write_viewers
+
+    rows, seconds, differ = write_viewers(cells, out)
+    replays = len({link for row in rows for link in row[2:]})
+    text = (
+        "Each cell's best, median and worst trial by total reward, replayed from its "
+        f"stored seed into the episode viewer (docs/viewer.md): {replays} "
+        f"replays in {seconds:.1f} s ('experiment report --no-viewers' skips them)."
+    )
+    if differ:
+        text += " A replay differs from the stored trial (a time-limited search): " + (
+            "; ".join(differ) + "."
+        )
+    return [
+        Block("h2", "Watch a trial"),
+        Block("p", text),
+        _table(["scenario", "allocator", "best", "median", "worst"], rows),
+    ]
 
 
 def _settings_table(cells: list[Cell]) -> Block:

@@ -1,0 +1,42 @@
+"""A stored trial replayed: its seed, scenario and allocator options run again, traced.
+
+The results store keeps a trial's seed, not its steps; `run_episode` splits the seed
+into the same arrivals, outcome draws and allocator stream, so the replay is the trial
+(for a budget in iterations; a time-limited search may decide otherwise).
+"""
+
+from __future__ import annotations
+
+import json
+
+from ..allocators import make_allocator
+from ..conveyor import ConveyorConfig, ConveyorModel
+from .trace import Trial, record_trial
+
+
+def replay_row(row: dict) -> tuple[Trial, bool]:
+    """The Trial of a store row, and whether its total reward is the stored one."""
+    config = ConveyorConfig.from_dict(json.loads(row["scenario_config"]))
+    model = ConveyorModel(config)
+    options = json.loads(row["allocator_options"])
+    allocator = make_allocator(row["allocator_name"], model, seed=row["seed"], **options)
+    trial, record = record_trial(
+        model,
+        allocator,
+        row["arrivals"],
+        row["seed"],
+        name=row["allocator_name"],
+        options=options,
+        label=f"{row['allocator']}, trial {row['trial']}",
+    )
+    trial.header["experiment"] = {
+        "experiment": row["experiment"],
+        "scenario": row["scenario"],
+        "allocator": row["allocator"],
+        "trial": row["trial"],
+        "stored_total_reward": row["total_reward"],
+    }
+    same = abs(record.total_reward - row["total_reward"]) <= 1e-9 * max(
+        1.0, abs(record.total_reward)
+    )
+    return trial, same
