@@ -176,8 +176,10 @@ def allocator_from_args(
     seed: int | None,
     name: str | None = None,
     options: dict | None = None,
+    given: dict[str, str] | None = None,
 ):
-    """Build `name` (default --allocator) with `options` (default: the option flags)."""
+    """Build `name` (default --allocator) with `options` (default: the option flags);
+    `given`: how an option was written, where not as its flag (for the error line)."""
     name = args.allocator if name is None else name
     options = flag_options(args) if options is None else options
     preset = getattr(args, "preset", None)
@@ -186,7 +188,9 @@ def allocator_from_args(
     except ValueError as err:
         option, _, reason = str(err).partition(": ")
         if option in options:
-            flag = getattr(args, "allocator_flags", {}).get(option, _flag(option))
+            flag = (given or {}).get(option) or getattr(args, "allocator_flags", {}).get(
+                option, _flag(option)
+            )
             raise CliError(f"{flag}: {reason}") from None
         if option in ConveyorConfig.field_names() or option == "preset":
             raise CliError(f"{_flag(option)}: {reason}") from None  # a limit on the scenario
@@ -202,7 +206,7 @@ def parse_option_value(name: str, option: str, text: str):
     try:
         return _option_parser(default)(text)
     except argparse.ArgumentTypeError as err:
-        raise CliError(f"{name},{option}={text}: {err}") from None
+        raise CliError(f"--compare {name},{option}={text}: {err}") from None
 
 
 def add_scenario_and_allocator(

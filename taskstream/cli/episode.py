@@ -57,7 +57,7 @@ def add_parser(commands, argv: list[str]) -> None:
     out.add_argument(
         "--step", type=int_arg, default=0, help="the step the page opens at (default 0)"
     )
-    names = [_split(spec)[0] for spec in _pre_parse_compare(argv) or ()]
+    names = [spec.split(",")[0] for spec in _pre_parse_compare(argv) or ()]
     add_scenario_and_allocator(parser, argv, default="heuristic", names=names or None)
     parser.set_defaults(handler=run)
 
@@ -112,12 +112,15 @@ def run(args: argparse.Namespace) -> int:
                     raise CliError(f"--compare: {err}") from None
                 options = {k: v for k, v in flags.items() if k in accepted}
                 options.update({k: parse_option_value(name, k, v) for k, v in inline.items()})
-                runs.append((name, options))
+                given = {k: f"--compare {name},{k}={v}" for k, v in inline.items()}
+                runs.append((name, options, given))
         else:
-            runs = [(args.allocator, flags)]
+            runs = [(args.allocator, flags, {})]
         trials, records = [], []
-        for name, options in runs:
-            allocator = allocator_from_args(args, model, args.seed, name=name, options=options)
+        for name, options, given in runs:
+            allocator = allocator_from_args(
+                args, model, args.seed, name=name, options=options, given=given
+            )
             try:
                 trial, record = record_trial(
                     model, allocator, args.arrivals, args.seed, name=name, options=options,
