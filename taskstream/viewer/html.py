@@ -77,7 +77,8 @@ def page(trials: list[Trial], *, title: str | None = None, start: int = 0) -> st
         f"n = {config.n}, arrivals {header['arrivals']}, seed {header['seed']}, "
         f"{horizon} steps"
         + (f", preset {header['allocator']['preset']}" if header["allocator"].get("preset") else "")
-        + ". Keys: ← → step, space play/pause; #step=K in the address opens step K."
+        + ". Dashed rings: where the step's actions sent each agent. Keys: ← → step, space "
+        "play/pause; #step=K in the address opens step K."
     )
     data = {
         "trials": [t.to_json() for t in trials],

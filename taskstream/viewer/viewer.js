@@ -8,6 +8,7 @@
   const LAYOUT = DATA.layout;
   const HORIZON = Math.max(...TRIALS.map((t) => t.steps.length));
   const CELL = 60, LEFT = 56, TOP = 22;
+  const ROW_Y = [0, 1, 2, 2.45].map((r) => TOP + r * CELL); // row 2 (empty floor) is thin
   const NS = "http://www.w3.org/2000/svg";
   const BAD = ["human_failed", "drift", "robot_error", "collision", "box_lost"];
   const GOOD = ["human_delivered", "robot_delivered", "human_rested"];
@@ -39,7 +40,7 @@
     if (typeof pos === "number") return [pos, 1];
     return LAYOUT.places[pos];
   }
-  function xy(col, row) { return [LEFT + col * CELL + CELL / 2, TOP + row * CELL + CELL / 2]; }
+  function xy(col, row) { return [LEFT + col * CELL + CELL / 2, ROW_Y[row] + CELL / 2]; }
   function stateAt(trial, k) {
     return k === 0 ? trial.steps[0].state : trial.steps[k - 1].next_state;
   }
@@ -56,23 +57,23 @@
     html("span", {}, head, (TRIALS.length > 1 ? "ABCD"[index] + ": " : "") + trial.header.allocator.label);
     html("span", { class: "score" }, head,
       "total " + trial.header.total_reward.toFixed(2) + " · seed " + trial.header.seed);
-    const width = LEFT + n * CELL + 8, height = TOP + 4 * CELL + 4;
+    const width = LEFT + n * CELL + 8, height = ROW_Y[3] + CELL + 4;
     const g = svg("svg", { class: "grid", viewBox: `0 0 ${width} ${height}`, "data-trial": index }, box);
     ["belt", "pickup", "", "floor"].forEach((label, row) => {
-      if (label) svg("text", { x: 4, y: TOP + row * CELL + CELL / 2 + 4 }, g).textContent = label;
+      if (label) svg("text", { x: 4, y: ROW_Y[row] + CELL / 2 + 4 }, g).textContent = label;
     });
     for (let j = 0; j < n; j++) {
       svg("rect", { class: "belt-cell", x: LEFT + j * CELL + 2, y: TOP + 2, width: CELL - 4, height: CELL - 4 }, g);
       svg("text", { x: LEFT + j * CELL + CELL / 2 - 3, y: TOP - 6 }, g).textContent = j;
-      svg("rect", { class: "pickup", x: LEFT + j * CELL + 6, y: TOP + CELL + 6, width: CELL - 12, height: CELL - 12, rx: 6 }, g);
+      svg("rect", { class: "pickup", x: LEFT + j * CELL + 6, y: ROW_Y[1] + 6, width: CELL - 12, height: CELL - 12, rx: 6 }, g);
     }
     const names = { human_home: "human home", drop: "drop-off", robot_home: "robot home", rest: "rest" };
     for (const [name, label] of Object.entries(names)) {
       if (!(name in LAYOUT.places)) continue;
       const [c, r] = LAYOUT.places[name];
       const p = svg("g", { class: "place", "data-place": name, "data-col": c, "data-row": r }, g);
-      svg("rect", { x: LEFT + c * CELL + 3, y: TOP + r * CELL + 3, width: CELL - 6, height: CELL - 6, rx: 4 }, p);
-      svg("text", { x: LEFT + c * CELL + CELL / 2, y: TOP + r * CELL + CELL - 7, "text-anchor": "middle" }, p).textContent = label;
+      svg("rect", { x: LEFT + c * CELL + 3, y: ROW_Y[r] + 3, width: CELL - 6, height: CELL - 6, rx: 4 }, p);
+      svg("text", { x: LEFT + c * CELL + CELL / 2, y: ROW_Y[r] + CELL - 7, "text-anchor": "middle" }, p).textContent = label;
     }
     const dynamic = svg("g", { class: "dynamic" }, g);
     const status = html("dl", { class: "status", "data-trial": index }, box);
@@ -175,7 +176,7 @@
 
   function buildChart() {
     const chart = document.getElementById("chart");
-    const W = 560, H = 150, L = 34, R = 10, T = 10, B = 24;
+    const W = 460, H = 200, L = 30, R = 10, T = 10, B = 24;
     const maxT = LAYOUT.max_tiredness;
     chart.setAttribute("viewBox", `0 0 ${W} ${H}`);
     const x = (k) => L + (k / HORIZON) * (W - L - R);

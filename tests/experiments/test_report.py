@@ -100,3 +100,32 @@ def test_parquet_without_pyarrow_says_what_to_install(rows, tmp_path, monkeypatc
     monkeypatch.setitem(sys.modules, "pyarrow", None)
     with pytest.raises(RuntimeError, match=r"pip install 'taskstream\[parquet\]'"):
         export_parquet(rows, tmp_path / "r.parquet")
+
+
+def test_the_report_links_a_viewer_of_the_best_median_and_worst_trial(rows, tmp_path):
+    from taskstream.experiments.viewers import picks
+
+    files = write_report(rows, tmp_path)
+    md, page = files.markdown.read_text(), files.html.read_text()
+    assert "## Watch a trial" in md and "replays in" in md and "differs" not in md
+    watch = md.split("## Watch a trial")[1].split("\n## ")[0]
+    for cell in cells_of(rows):
+        chosen = picks(cell.rows)
+        assert chosen["best"]["total_reward"] >= chosen["median"]["total_reward"]
+        assert chosen["median"]["total_reward"] >= chosen["worst"]["total_reward"]
+        (line,) = [
+            line
+            for line in watch.splitlines()
+            if line.startswith(f"| {cell.scenario} | {cell.allocator} |")
+        ]
+        for row in chosen.values():
+            assert f"trial {row['trial']}: {row['total_reward']:.1f}" in line
+    viewers = sorted((tmp_path / "viewers").glob("*.html"))
+    assert viewers and all(f'href="viewers/{p.name}"' in page for p in viewers)
+    text = viewers[0].read_text()
+    assert '"stored_total_reward"' in text and "<script src" not in text
+
+
+def test_the_report_without_viewers(rows, tmp_path):
+    md = write_report(rows, tmp_path, viewers=False).markdown.read_text()
+    assert "Watch a trial" not in md and not (tmp_path / "viewers").exists()
