@@ -105,3 +105,13 @@ def test_the_page_is_self_contained(trial):
 def test_a_start_step_out_of_range_is_refused(trial):
     with pytest.raises(ValueError, match=r"step: got 31; allowed: an integer 0 \.\. 30"):
         page([trial[0]], start=31)
+
+
+def test_the_places_are_where_render_puts_them_with_the_shared_rest_under_the_authors_rules():
+    from taskstream.conveyor.render import grid_position
+    from taskstream.viewer.html import layout
+
+    spec = layout(ts.ConveyorConfig(n=7))
+    assert spec["places"] == {"human_home": [0, 3], "drop": [3, 3], "robot_home": [6, 3]}
+    authors = layout(ts.ConveyorConfig.preset("boxpusher", n=7))
+    assert authors["places"]["rest"] == list(grid_position("rest", 7)) == [5, 3]
