@@ -204,6 +204,37 @@ def step_reward(next_state, p):
 
 
 @njit(cache=True, inline="always")
+def robot_tentative(s, robot_action, robot_dest, p):
+    """The robot's tentative outcome (step 2 of docs/scenario.md), from `s` alone:
+    (location, whether its pickup is pending, whether its putdown is pending).
+
+    `robot_dest` matters only for a goto. A step's successor depends on the robot's
+    action and landing cell only through this triple.
+    """
+    n = belt_length(p)
+    r_pos = s[ROBOT_POS]
+    r_box = s[ROBOT_HAS_BOX]
+    r_new = r_pos
+    r_picks = False
+    r_puts = False
+    if robot_action < n:
+        r_new = robot_dest
+    elif robot_action == n + 1:  # goto_drop
+        r_new = n
+    elif robot_action == n:  # pickup
+        r_picks = can_pickup(r_pos, r_box, s[BELT], n)
+        if not r_picks:
+            r_new = robot_invalid_destination(r_pos, n, p)
+    elif robot_action == n + 2:  # putdown
+        r_puts = can_putdown(r_pos, r_box, n)
+        if not r_puts:
+            r_new = robot_invalid_destination(r_pos, n, p)
+    elif robot_action == n + 3:  # rest
+        r_new = rest_destination(r_pos, n, p)
+    return r_new, r_picks, r_puts
+
+
+@njit(cache=True, inline="always")
 def apply_outcome(
     s, out, robot_action, human_action, human_failed, human_dest, robot_dest, arrival, p
 ):
@@ -263,23 +294,7 @@ def apply_outcome(
         since_rest += 1
 
     # 2. The robot's tentative outcome, from s alone.
-    r_new = r_pos
-    r_picks = False
-    r_puts = False
-    if robot_action < n:
-        r_new = robot_dest
-    elif robot_action == goto_drop:
-        r_new = drop
-    elif robot_action == pickup:
-        r_picks = can_pickup(r_pos, r_box, belt, n)
-        if not r_picks:
-            r_new = robot_invalid_destination(r_pos, n, p)
-    elif robot_action == putdown:
-        r_puts = can_putdown(r_pos, r_box, n)
-        if not r_puts:
-            r_new = robot_invalid_destination(r_pos, n, p)
-    elif robot_action == rest:
-        r_new = rest_destination(r_pos, n, p)
+    r_new, r_picks, r_puts = robot_tentative(s, robot_action, robot_dest, p)
 
     # 3. Collision: only final positions count; both agents may share the rest location.
     if r_new == h_pos and r_new != rest_at:
