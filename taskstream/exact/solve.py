@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
 
+import numba
 import numpy as np
 
 from ..allocators.rules import RULE_PRESETS, SPEC_GREEDY, SPEC_HEURISTIC, RuleSettings
@@ -136,6 +137,8 @@ def solve(
     heuristic: RuleSettings = SPEC_HEURISTIC,
     max_table_states: int = MAX_TABLE_STATES,
     progress: Callable[[str, int, int], None] | None = None,
+    v_star_only: bool = False,
+    parallel: bool = False,
 ) -> Solution:
     """Dynamic programming over the reachable states of `config`'s horizon.
 
@@ -170,7 +173,11 @@ def solve(
     del stamp, buffer
 
     weights = _reward_weights(config)
-    v_next = np.zeros((space.size, _dp.N_COLUMNS), dtype=np.float64)
+    if v_star_only:
+        n_cols = _dp.N_OPTIMAL_COLUMNS
+    else:
+        n_cols = _dp.N_BERNOULLI_COLUMNS if bits is None else _dp.N_COLUMNS
+    v_next = np.zeros((space.size, n_cols), dtype=np.float64)
     v_cur = np.zeros_like(v_next)
     policy = [None] * horizon
     clairvoyant = [None] * horizon
@@ -179,30 +186,38 @@ def solve(
         policy[t] = np.empty(len(block), dtype=np.int16)
         clairvoyant[t] = np.empty(len(block), dtype=np.int16)
         bit = -1 if bits is None else bits[t]
-        _dp.backward_stage(
-            block, t, p, *tables, weights[t], bit, *rules,
-            v_next, v_cur, policy[t], clairvoyant[t],
-        )  # fmt: skip
+        if parallel:
+            _dp.backward_stage_parallel(
+                block, 16 * numba.get_num_threads(), t, p, *tables, weights[t], bit, *rules,
+                v_next, v_cur, policy[t], clairvoyant[t],
+            )  # fmt: skip
+        else:
+            _dp.backward_chunk(
+                block, 0, len(block), t, p, *tables, weights[t], bit, *rules,
+                v_next, v_cur, policy[t], clairvoyant[t],
+            )  # fmt: skip
         v_next, v_cur = v_cur, v_next
         if progress is not None:
             progress("backward", done, horizon)
     row = v_next[idx0]
     base = -config.step_cost * horizon
-    modes = ("bernoulli",) if bits is None else ("bernoulli", "fixed")
+    modes = ("bernoulli",) if bits is None or v_star_only else ("bernoulli", "fixed")
     values = {
         mode: {
             name: (base + float(row[col]), float(row[col + 1]))
             for name, col in _COLUMNS[mode].items()
+            if col < n_cols
         }
         for mode in modes
     }
+    with_fixed = n_cols == _dp.N_COLUMNS
     return Solution(
         config=config,
         sequence=bits,
         space=space,
         stages=tuple(stages),
         policy=tuple(policy),
-        clairvoyant_policy=None if bits is None else tuple(clairvoyant),
+        clairvoyant_policy=tuple(clairvoyant) if with_fixed else None,
         values=values,
         greedy=greedy,
         heuristic=heuristic,
