@@ -2,10 +2,11 @@
 issue's name. See docs/optimal.md."""
 
 from .exact import (
-    MAX_TABLE_STATES,
+    MAX_SOLVE_BYTES,
     OptimalAllocator,
     Solution,
     check_size,
+    estimated_bytes,
     estimated_table_states,
     exact_values,
     optimality_gap,
@@ -13,10 +14,11 @@ from .exact import (
 )
 
 __all__ = [
-    "MAX_TABLE_STATES",
+    "MAX_SOLVE_BYTES",
     "OptimalAllocator",
     "Solution",
     "check_size",
+    "estimated_bytes",
     "estimated_table_states",
     "exact_values",
     "optimality_gap",

@@ -19,11 +19,11 @@ register("heuristic", HeuristicAllocator)
 register("mcts", MctsAllocator)
 
 
-def _optimal(model, seed=None, *, arrivals="bernoulli", max_table_states=None):
+def _optimal(model, seed=None, *, arrivals="bernoulli", max_bytes=None):
     """The dynamic programming policy (taskstream.exact), imported when first asked for."""
     from ..exact.allocator import OptimalAllocator
 
-    return OptimalAllocator(model, seed, arrivals=arrivals, max_table_states=max_table_states)
+    return OptimalAllocator(model, seed, arrivals=arrivals, max_bytes=max_bytes)
 
 
 _optimal.PRESETS = {"boxpusher": {}}  # the optimum of whatever rules the model has

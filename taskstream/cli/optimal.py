@@ -6,7 +6,7 @@ import argparse
 import json
 
 from ..conveyor import ConveyorModel
-from ..exact import MAX_TABLE_STATES, exact_values
+from ..exact import MAX_SOLVE_BYTES, exact_values
 from .common import CliError, add_scenario_flags, int_arg, scenario_from_args
 
 
@@ -20,17 +20,19 @@ def add_parser(commands, argv: list[str]) -> None:
         "know), the clairvoyant bound for the fixed sequence (the best possible knowing "
         "every arrival in advance), and the exact expected total reward and packed of "
         "the optimal policy, random, greedy and heuristic under --arrivals. No sampling: "
-        "the figures are exact. n = 5 at horizon 30 takes minutes (docs/optimal.md).",
+        "the figures are exact. n = 5 at horizon 30 takes seconds, n = 7 minutes "
+        "(docs/optimal.md).",
     )
     parser.add_argument(
         "--json", action="store_true", help="print one JSON object instead of a table"
     )
     parser.add_argument(
-        "--max-table-states",
+        "--max-memory-mb",
         type=int_arg,
-        default=MAX_TABLE_STATES,
-        metavar="INT",
-        help=f"refuse configurations whose value table is larger (default {MAX_TABLE_STATES})",
+        default=MAX_SOLVE_BYTES // 2**20,
+        metavar="MB",
+        help="refuse configurations whose solve would allocate more than this many MiB "
+        f"(default {MAX_SOLVE_BYTES // 2**20}: n <= 7 at horizon 30)",
     )
     add_scenario_flags(parser)
     parser.set_defaults(handler=run)
@@ -46,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
             args.arrivals,
             rules="boxpusher" if args.preset == "boxpusher" else "spec",
             progress=bar,
-            max_table_states=args.max_table_states,
+            max_bytes=args.max_memory_mb * 2**20,
         )
     except ValueError as err:
         raise CliError(str(err)) from None

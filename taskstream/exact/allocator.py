@@ -5,7 +5,7 @@ from __future__ import annotations
 from ..allocators.base import Allocator
 from ..conveyor import ConveyorModel, ConveyorState, make_arrivals
 from ..conveyor.arrivals import FixedArrivals
-from .solve import MAX_TABLE_STATES, cached_solve, check_size, default_sequence
+from .solve import MAX_SOLVE_BYTES, cached_solve, check_size, default_sequence
 
 
 class OptimalAllocator(Allocator):
@@ -13,10 +13,11 @@ class OptimalAllocator(Allocator):
     ("paper" or a 0/1 string), the clairvoyant optimum for it, which knows the future
     arrivals and is only meaningful in trials run on that sequence.
 
-    The policy is solved at construction (minutes for n = 5 at horizon 30) and kept for
+    The policy is solved at construction (seconds for n = 5 at horizon 30) and kept for
     the last two configurations asked in the process. It covers the states reachable
     from the initial state within the configuration's horizon; any other state is a
-    ValueError. Configurations whose value table exceeds `max_table_states` are refused.
+    ValueError. Configurations whose solve would allocate more than `max_bytes`
+    (`estimated_bytes`; default MAX_SOLVE_BYTES, n <= 7 at horizon 30) are refused.
     """
 
     name = "optimal"
@@ -27,18 +28,18 @@ class OptimalAllocator(Allocator):
         seed: int | None = None,
         *,
         arrivals: str = "bernoulli",
-        max_table_states: int | None = None,
+        max_bytes: int | None = None,
     ) -> None:
-        limit = MAX_TABLE_STATES if max_table_states is None else max_table_states
+        limit = MAX_SOLVE_BYTES if max_bytes is None else max_bytes
         if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
-            raise ValueError(f"max_table_states: got {limit!r}; allowed: an integer >= 1")
+            raise ValueError(f"max_bytes: got {limit!r}; allowed: an integer >= 1")
         source = make_arrivals(arrivals, model.config.p_arrival)
-        check_size(model.config, limit)
         self.clairvoyant = isinstance(source, FixedArrivals)
         if self.clairvoyant:
             sequence = tuple(int(b) for b in source.draw(model.config.horizon))
         else:
             sequence = default_sequence(model.config)
+        check_size(model.config, limit, sequence=sequence is not None)
         self.solution = cached_solve(model.config, sequence)
         self.arrivals = source.describe()
         super().__init__(model, seed)

@@ -29,9 +29,9 @@ from .space import StateSpace, build_space, state_index, table_size
 #: The paper's allocators whose exact values the backward pass computes.
 ALLOCATORS = ("random", "greedy", "heuristic")
 
-#: Largest value table (states of one stage, reachable or not) `solve` accepts by default:
-#: n = 5 at horizon 30 needs 387072 (minutes); n = 6, 1032192 (tens of minutes).
-MAX_TABLE_STATES = 1_100_000
+#: Largest memory (bytes) `solve` accepts to allocate by default, as `estimated_bytes`
+#: counts it before it starts: n = 7 at horizon 30 needs 1.7 GB, n = 8 4.1 GB.
+MAX_SOLVE_BYTES = 2 * 1024**3
 
 _COLUMNS = {
     "bernoulli": {
@@ -107,18 +107,40 @@ class Solution:
 
 
 def estimated_table_states(config: ConveyorConfig) -> int:
-    """The value table's length for `config`, the figure MAX_TABLE_STATES bounds."""
+    """The value table's length for `config`: every index of one stage, reachable or not."""
     space = build_space(config)
     return table_size(config.n, space.n_codes, space.human_locations, space.robot_locations)
 
 
-def check_size(config: ConveyorConfig, max_table_states: int = MAX_TABLE_STATES) -> None:
+def estimated_bytes(
+    config: ConveyorConfig, sequence: bool = True, *, v_star_only: bool = False
+) -> int:
+    """An upper bound on what `solve` allocates for `config`: the two value tables (one
+    row of 18, 8 or 2 float64 a state: with a fixed `sequence`, without, or V* only),
+    the forward pass's two work arrays, and the stages with their policies (12 bytes a
+    reachable state, counted as if every index were reachable at every stage)."""
     size = estimated_table_states(config)
-    if size > max_table_states:
+    if v_star_only:
+        n_cols = _dp.N_OPTIMAL_COLUMNS
+    else:
+        n_cols = _dp.N_COLUMNS if sequence else _dp.N_BERNOULLI_COLUMNS
+    return size * (2 * 8 * n_cols + 4 + 8 + 12 * (config.horizon + 1))
+
+
+def check_size(
+    config: ConveyorConfig,
+    max_bytes: int = MAX_SOLVE_BYTES,
+    *,
+    sequence: bool = True,
+    v_star_only: bool = False,
+) -> None:
+    """Refuse, in one line naming n and the memory needed, a solve over `max_bytes`."""
+    need = estimated_bytes(config, sequence, v_star_only=v_star_only)
+    if need > max_bytes:
         raise ValueError(
-            f"n: got {config.n} (horizon {config.horizon}), a value table of {size} states; "
-            f"allowed: at most {max_table_states} (n <= 6 at horizon 30); raise it with "
-            "max_table_states (--max-table-states) to go further"
+            f"n: got {config.n} (horizon {config.horizon}), an exact solve needing up to "
+            f"{need / 1e9:.2f} GB; allowed: at most {max_bytes / 1e9:.2f} GB (n <= 7 at "
+            "horizon 30 by default); raise it with max_bytes (--max-memory-mb) to go further"
         )
 
 
@@ -135,7 +157,7 @@ def solve(
     *,
     greedy: RuleSettings = SPEC_GREEDY,
     heuristic: RuleSettings = SPEC_HEURISTIC,
-    max_table_states: int = MAX_TABLE_STATES,
+    max_bytes: int = MAX_SOLVE_BYTES,
     progress: Callable[[str, int, int], None] | None = None,
     v_star_only: bool = False,
     parallel: bool = False,
@@ -145,9 +167,12 @@ def solve(
     `sequence`: a fixed arrival sequence (0/1 bits, step 1 first, at least horizon long)
     for the clairvoyant bound and the fixed-sequence values, or None. `greedy` and
     `heuristic` are the variants of the two rules evaluated (docs/scenario.md's by default).
-    `progress(phase, done, total)` is called after every stage.
+    `progress(phase, done, total)` is called after every stage. `max_bytes` refuses a
+    configuration whose `estimated_bytes` is larger. `v_star_only` computes V* (and its
+    policy) alone: `values` then holds "bernoulli" "optimal" only. `parallel` runs the
+    backward pass on numba's threads (`numba.set_num_threads`); the values are the same.
     """
-    check_size(config, max_table_states)
+    check_size(config, max_bytes, sequence=sequence is not None, v_star_only=v_star_only)
     bits = None
     if sequence is not None:
         bits = make_arrivals(list(sequence) if not isinstance(sequence, str) else sequence)
@@ -234,7 +259,7 @@ def cached_solve(
 ) -> Solution:
     """`solve`, kept for the last two questions asked in this process (a solution of
     n = 5 holds about 50 MB)."""
-    return solve(config, sequence, greedy=greedy, heuristic=heuristic)
+    return solve(config, sequence, greedy=greedy, heuristic=heuristic, max_bytes=2**62)
 
 
 def default_sequence(config: ConveyorConfig) -> tuple[int, ...] | None:
@@ -251,7 +276,7 @@ def exact_values(
     *,
     rules: str = "spec",
     progress: Callable[[str, int, int], None] | None = None,
-    max_table_states: int = MAX_TABLE_STATES,
+    max_bytes: int = MAX_SOLVE_BYTES,
 ) -> dict:
     """The exact figures for `config` under `arrivals`, as one JSON-ready dict.
 
@@ -278,7 +303,7 @@ def exact_values(
             f"rules: got {rules!r}; allowed: {', '.join(repr(k) for k in RULE_PRESETS)}"
         )
     variants = RULE_PRESETS[rules]
-    check_size(config, max_table_states)
+    check_size(config, max_bytes, sequence=sequence is not None)
     if progress is None:
         solution = cached_solve(config, sequence, variants["greedy"], variants["heuristic"])
     else:
@@ -288,7 +313,7 @@ def exact_values(
             greedy=variants["greedy"],
             heuristic=variants["heuristic"],
             progress=progress,
-            max_table_states=max_table_states,
+            max_bytes=max_bytes,
         )
     values = solution.values
     mode = "fixed" if fixed else "bernoulli"

@@ -72,8 +72,8 @@ def test_optimal_allocator_refuses_large_sizes_naming_the_limit():
     model = ConveyorModel(ConveyorConfig(n=9))
     with pytest.raises(ValueError, match="at most"):
         make_allocator("optimal", model)
-    with pytest.raises(ValueError, match="max_table_states"):
-        make_allocator("optimal", ConveyorModel(ConveyorConfig(n=2)), max_table_states=10)
+    with pytest.raises(ValueError, match="max_bytes"):
+        make_allocator("optimal", ConveyorModel(ConveyorConfig(n=2)), max_bytes=10)
 
 
 def test_optimal_allocator_refuses_states_outside_its_table():
