@@ -30,6 +30,13 @@ def add_parser(commands, argv: list[str]) -> None:
     )
     parser.add_argument("--jobs", type=int_arg, default=2, metavar="INT", help="processes (2)")
     parser.add_argument(
+        "--iterations",
+        type=int_arg,
+        default=fidelity.ITERATIONS,
+        metavar="INT",
+        help=f"MCTS iterations a decision ({fidelity.ITERATIONS}: the authors' pulls)",
+    )
+    parser.add_argument(
         "--cache",
         default="results/fidelity.jsonl",
         metavar="PATH",
@@ -63,11 +70,13 @@ def run(args: argparse.Namespace) -> int:
         bar.update(done - bar.n)
 
     try:
-        results = fidelity.run(args.n, args.trials, args.cache, args.jobs, progress)
+        results = fidelity.run(
+            args.n, args.trials, args.cache, args.jobs, progress, iterations=args.iterations
+        )
     finally:
         bar.close()
     machine = f"{_cpu_name()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-    text = markdown(args.n, args.trials, results, machine=machine)
+    text = markdown(args.n, args.trials, results, machine=machine, iterations=args.iterations)
     Path(args.output).parent.mkdir(parents=True, exist_ok=True)
     Path(args.output).write_text(text, encoding="utf-8")
     print(f"wrote {args.output}")

@@ -59,25 +59,25 @@ class System:
         return json.dumps(["mcts", self.config, self.arrivals, self.mcts, rollout, trials])
 
 
-def spec_system(n: int) -> System:
+def spec_system(n: int, horizon: int = 30, iterations: int = ITERATIONS) -> System:
     rules = RULE_PRESETS["spec"]
     return System(
-        config=ConveyorConfig(n=n).to_dict(),
+        config=ConveyorConfig(n=n, horizon=horizon).to_dict(),
         arrivals="paper",
         greedy=asdict(rules["greedy"]),
         heuristic=asdict(rules["heuristic"]),
-        mcts={"iterations": ITERATIONS},
+        mcts={"iterations": iterations},
     )
 
 
-def authors_system(n: int) -> System:
+def authors_system(n: int, horizon: int = 30, iterations: int = ITERATIONS) -> System:
     rules = RULE_PRESETS["boxpusher"]
     return System(
-        config=ConveyorConfig.preset("boxpusher", n=n).to_dict(),
+        config=ConveyorConfig.preset("boxpusher", n=n, horizon=horizon).to_dict(),
         arrivals="boxpusher",
         greedy=asdict(rules["greedy"]),
         heuristic=asdict(rules["heuristic"]),
-        mcts=dict(MctsAllocator.PRESETS["boxpusher"]),
+        mcts={**MctsAllocator.PRESETS["boxpusher"], "iterations": iterations},
     )
 
 
@@ -150,8 +150,6 @@ def _mcts(name: str, options: tuple[str, ...]) -> Difference:
         for key in options:
             if to_authors:
                 mcts[key] = authors[key]
-            elif key == "iterations":
-                mcts[key] = ITERATIONS
             else:
                 mcts.pop(key, None)
                 if spec[key] is not None:
@@ -205,8 +203,9 @@ class Row:
     """Whether the row's exact values are computed (the crossed rows are for MCTS)."""
 
 
-def plan_rows(n: int) -> list[Row]:
-    spec, authors = spec_system(n), authors_system(n)
+def plan_rows(n: int, horizon: int = 30, iterations: int = ITERATIONS) -> list[Row]:
+    """Every row of the ablation; `horizon` and `iterations` shrink it for tests."""
+    spec, authors = spec_system(n, horizon, iterations), authors_system(n, horizon, iterations)
     rows = [
         Row("docs/scenario.md's system", "end", spec),
         Row("the authors' system", "end", authors),
@@ -232,10 +231,9 @@ def plan_rows(n: int) -> list[Row]:
             exact=False,
         )
     )
-    budget = replace(spec, mcts={"iterations": SPEC_ITERATIONS})
-    rows.append(
-        Row(f"docs/scenario.md's system, MCTS at {SPEC_ITERATIONS:,} iterations", "end", budget)
-    )
+    more = SPEC_ITERATIONS * iterations // ITERATIONS  # paper.toml's, for the defaults
+    budget = replace(spec, mcts={"iterations": more})
+    rows.append(Row(f"docs/scenario.md's system, MCTS at {more:,} iterations", "end", budget))
     return rows
 
 
@@ -291,12 +289,15 @@ def run(
     cache: str | Path = "results/fidelity.jsonl",
     jobs: int = 2,
     progress: Callable[[int, int], None] | None = None,
+    *,
+    horizon: int = 30,
+    iterations: int = ITERATIONS,
 ) -> dict[str, dict]:
     """Run every job not yet in `cache`; return {key: result} for all of them."""
     cache = Path(cache)
     done = load_cache(cache)
     wanted: dict[str, tuple] = {}
-    for row in plan_rows(n):
+    for row in plan_rows(n, horizon, iterations):
         if row.exact:
             wanted.setdefault(row.system.exact_key(), ("exact", row.system, ()))
         for rollout in ("random", "heuristic"):
@@ -309,20 +310,29 @@ def run(
     total = len(wanted)
     if progress is not None:
         progress(total - len(todo), total)
-    if todo:
+    if todo and jobs <= 1:
+        for job in todo:
+            _store(cache, done, *_run_job(job))
+            if progress is not None:
+                progress(total - sum(1 for k in wanted if k not in done), total)
+    elif todo:
         context = multiprocessing.get_context("spawn")
         with cf.ProcessPoolExecutor(max_workers=max(1, jobs), mp_context=context) as pool:
             futures = [pool.submit(_run_job, job) for job in todo]
             for future in cf.as_completed(futures):
-                key, result = future.result()
-                done[key] = result
-                with cache.open("a", encoding="utf-8") as out:
-                    out.write(json.dumps({"key": key, "result": result}) + "\n")
-                    out.flush()
-                    os.fsync(out.fileno())
+                _store(cache, done, *future.result())
                 if progress is not None:
                     progress(total - sum(1 for k in wanted if k not in done), total)
     return done
+
+
+def _store(cache: Path, done: dict, key: str, result: dict) -> None:
+    """Keep one finished job, in memory and on disk at once."""
+    done[key] = result
+    with cache.open("a", encoding="utf-8") as out:
+        out.write(json.dumps({"key": key, "result": result}) + "\n")
+        out.flush()
+        os.fsync(out.fileno())
 
 
 def load_cache(path: Path) -> dict[str, dict]:
@@ -342,9 +352,16 @@ def load_cache(path: Path) -> dict[str, dict]:
 EXACT_COLUMNS = ("random", "greedy", "heuristic", "v_star_policy", "clairvoyant")
 
 
-def table(n: int, trials: int, results: dict[str, dict]) -> list[dict]:
+def table(
+    n: int,
+    trials: int,
+    results: dict[str, dict],
+    *,
+    horizon: int = 30,
+    iterations: int = ITERATIONS,
+) -> list[dict]:
     """One dict per row: exact values, MCTS means with paired differences from its end."""
-    rows = plan_rows(n)
+    rows = plan_rows(n, horizon, iterations)
     ends = {"spec": rows[0].system, "authors": rows[1].system}
     out = []
     for row in rows:

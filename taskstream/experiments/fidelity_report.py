@@ -56,14 +56,23 @@ def _rows_table(items: list[dict], base: dict) -> list[str]:
     return lines
 
 
-def markdown(n: int, trials: int, results: dict[str, dict], machine: str = "") -> str:
-    items = table(n, trials, results)
+def markdown(
+    n: int,
+    trials: int,
+    results: dict[str, dict],
+    machine: str = "",
+    *,
+    horizon: int = 30,
+    iterations: int = ITERATIONS,
+) -> str:
+    items = table(n, trials, results, horizon=horizon, iterations=iterations)
     by_label = {item["label"]: item for item in items}
-    rows = plan_rows(n)
+    rows = plan_rows(n, horizon, iterations)
     spec, authors = by_label[rows[0].label], by_label[rows[1].label]
     rules_only = by_label["the authors' rules and arrivals, the spec's allocators"]
     search_only = by_label["the spec's rules and arrivals, the authors' allocators"]
-    spec_budget = by_label[f"docs/scenario.md's system, MCTS at {SPEC_ITERATIONS:,} iterations"]
+    more = SPEC_ITERATIONS * iterations // ITERATIONS
+    spec_budget = by_label[f"docs/scenario.md's system, MCTS at {more:,} iterations"]
     command = COMMAND.format(n=n, trials=trials)
 
     def mean(item, rollout="heuristic"):
@@ -82,7 +91,7 @@ def markdown(n: int, trials: int, results: dict[str, dict], machine: str = "") -
         "- random, greedy, heuristic, the V* policy (optimal for the planners' Bernoulli "
         "model, played on the list) and the clairvoyant optimum (knowing the list): exact, "
         "by dynamic programming;",
-        f"- MCTS with random and with heuristic rollouts, {ITERATIONS:,} iterations a "
+        f"- MCTS with random and with heuristic rollouts, {iterations:,} iterations a "
         f"decision: the mean of {trials} trials with seeds 0 .. {trials - 1}, the same for "
         "every row, and in brackets the paired difference from the row's end with its 95% "
         "interval.",
@@ -112,8 +121,8 @@ def markdown(n: int, trials: int, results: dict[str, dict], machine: str = "") -
     lines += [
         "**How much of docs/scenario.md's MCTS figure against the paper's is the rules, and "
         "how much the search.** MCTS with heuristic rollouts: "
-        f"{_num(s25)} under docs/scenario.md's system at {SPEC_ITERATIONS:,} iterations "
-        f"(experiments/paper.toml's budget), {_num(s5)} at {ITERATIONS:,}; "
+        f"{_num(s25)} under docs/scenario.md's system at {more:,} iterations "
+        f"(experiments/paper.toml's budget), {_num(s5)} at {iterations:,}; "
         f"{_num(a)} under the authors' system (published: {PUBLISHED_MCTS_HEURISTIC_N5}). "
         f"Changing the rules and arrivals alone (the spec's search) gives {_num(r_only)} "
         f"({_delta(r_only, s5)}); changing the search alone (the spec's rules) gives "
@@ -135,7 +144,7 @@ def markdown(n: int, trials: int, results: dict[str, dict], machine: str = "") -
         "authors' code. The human's rest actions per trial are, in the published trials, "
         f"{PUBLISHED_HUMAN_RESTS['random']} for random and "
         f"{PUBLISHED_HUMAN_RESTS['mcts_heuristic']} for MCTS with heuristic rollouts; here "
-        f"random gives 30 / {n + 4} = {30 / (n + 4):.2f} in expectation (one action in "
+        f"random gives {horizon} / {n + 4} = {horizon / (n + 4):.2f} in expectation (one action in "
         f"{n + 4} is rest) and the authors' MCTS {_num(rests)}. The table's "
         f"{PAPER_TABLE_III['random']} (random) and {PAPER_TABLE_III['mcts_heuristic']} "
         "(MCTS) are these two figures with the rows' labels swapped.",
