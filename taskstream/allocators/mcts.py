@@ -34,6 +34,8 @@ ROLLOUTS = {"random": search.ROLLOUT_RANDOM, "heuristic": search.ROLLOUT_HEURIST
 #: ("rollout"), or the next one of a random permutation ("random").
 EXPANSIONS = ("rollout", "random")
 DECISIONS = {"visits": search.DECIDE_VISITS, "mean": search.DECIDE_MEAN}
+#: A timed search reads the clock at least this often (seconds of iterations a chunk).
+CHUNK_SECONDS = 0.001
 
 
 @dataclass(frozen=True)
@@ -249,6 +251,8 @@ class MctsAllocator(Allocator):
             robot_fallback=robot_fallback,
         )
         self.opts = self.settings.vector()
+        self._finishing = 0.0002
+        """Seconds that choosing and reporting take after a timed search (smoothed)."""
         self.rule = self.settings.rollout_rule().vector()
         self.listed = listed_order(model.n)
         self.tree = SearchTree(iterations + 1 if iterations else 4096)
@@ -288,16 +292,21 @@ class MctsAllocator(Allocator):
         """Search iterations summed over those decisions."""
 
     def act(self, state: ConveyorState) -> tuple[int, int]:
+        start = time.perf_counter()  # a time budget counts from the call
         root = self.model.encode(state)
-        return self.search(root)
+        return self.search(root, start)
 
-    def search(self, root: np.ndarray) -> tuple[int, int]:
-        """Search from a kernel state row; return the joint action as (robot, human) indices."""
+    def search(self, root: np.ndarray, start: float | None = None) -> tuple[int, int]:
+        """Search from a kernel state row; return the joint action as (robot, human) indices.
+
+        A time budget runs from `start` (default: now) and holds for the whole call: the
+        search stops early by the time choosing and reporting took on recent decisions.
+        """
         s = self.settings
         tree = self.tree
         k = self.model.n_actions
+        start = time.perf_counter() if start is None else start
         order = self.listed if s.floored else self.rng.permutation(k * k).astype(np.int64)
-        start = time.perf_counter()
         init_tree(tree.nodes, tree.states, tree.counts, root)
         done = 0
         if s.iterations is not None:
@@ -305,8 +314,8 @@ class MctsAllocator(Allocator):
             self._run(order, s.iterations)
             done = s.iterations
         else:
-            deadline = start + s.time_limit
-            chunk = 64
+            deadline = start + s.time_limit - self._finishing
+            chunk = 16
             while True:
                 tree.ensure(tree.n_nodes + chunk + 1)
                 tic = time.perf_counter()
@@ -317,7 +326,8 @@ class MctsAllocator(Allocator):
                 if left <= 0:
                     break
                 rate = chunk / max(now - tic, 1e-9)
-                chunk = int(max(16, min(rate * left, rate * 0.005)))
+                chunk = int(max(4, min(rate * left, rate * CHUNK_SECONDS)))
+        searched = time.perf_counter()
         joint = int(
             best_root_action(
                 tree.nodes, tree.states, tree.edges, tree.edge_value, order, self.model.params,
@@ -325,6 +335,9 @@ class MctsAllocator(Allocator):
             )
         )  # fmt: skip
         self.last = self._stats(done, time.perf_counter() - start)
+        if s.time_limit is not None:  # what choosing and reporting cost, smoothed
+            spent = time.perf_counter() - searched
+            self._finishing = min(0.8 * self._finishing + 0.2 * spent, s.time_limit / 4)
         self.decisions += 1
         self.iterations_done += done
         return joint // k, joint % k
