@@ -39,6 +39,18 @@ def _mcts_cell(item: dict, rollout: str) -> str:
     return text
 
 
+def _interaction(base, rules, search, both) -> str:
+    """What the two changes do together beyond the sum of what each does alone."""
+    if None in (base, rules, search, both):
+        return ""
+    extra = (both - base) - (rules - base) - (search - base)
+    return (
+        f"The parts do not add up: {extra:+.2f} of the total comes only from the two "
+        "together (the authors' search suits the authors' rules); the rows above say "
+        "which single differences move it most."
+    )
+
+
 def _rows_table(items: list[dict], base: dict) -> list[str]:
     lines = [
         "| switched | random | greedy | heuristic | V* policy | clairvoyant | "
@@ -126,7 +138,8 @@ def markdown(
         f"{_num(a)} under the authors' system (published: {PUBLISHED_MCTS_HEURISTIC_N5}). "
         f"Changing the rules and arrivals alone (the spec's search) gives {_num(r_only)} "
         f"({_delta(r_only, s5)}); changing the search alone (the spec's rules) gives "
-        f"{_num(s_only)} ({_delta(s_only, s5)}); the two together {_delta(a, s5)}.",
+        f"{_num(s_only)} ({_delta(s_only, s5)}); the two together {_delta(a, s5)}. "
+        + _interaction(s5, r_only, s_only, a),
         "",
     ]
     v_star, clair = authors["v_star_policy"], authors["clairvoyant"]
