@@ -136,15 +136,13 @@ def _chores(pos, has_box, belt, n):
 
 
 @njit(cache=True, inline="always")
-def _candidate(belt, cell, n, rule):
-    """Whether `cell` is a target: a box there now, or next step (at cell + 1, or
-    beyond the entry when the rule assumes one there)."""
-    if rule[R_TARGET] == 0:
-        if (belt >> cell) & 1 == 1:
-            return True
-    elif cell + 1 < n and (belt >> (cell + 1)) & 1 == 1:
-        return True
-    return rule[R_ENTRY_BOX] == 1 and cell == n - 1
+def _candidates(belt, n, rule):
+    """Bit mask of the target cells: a box there now ('current_cell'), or next step (a box
+    at cell + 1), plus cell n-1 when the rule assumes a box beyond the entry."""
+    cells = belt if rule[R_TARGET] == 0 else belt >> 1
+    if rule[R_ENTRY_BOX] == 1:
+        cells |= np.int64(1) << (n - 1)
+    return cells
 
 
 @njit(cache=True, inline="always")
@@ -152,40 +150,51 @@ def rule_choice(s, p, rule):
     """The joint action (robot, human) of the rule-based allocator `rule` in row `s`.
 
     Human: rest when tired; else pickup, putdown, goto_drop; else the candidate cell
-    (see `_candidate`) nearest lr_bias under 'next_step_cell', the lowest under
+    (see `_candidates`) nearest lr_bias under 'next_step_cell', the lowest under
     'current_cell' (ties: the lower cell); with none, goto_{n-1}. Robot: the same
     chores; else the lowest candidate cell the human is not sent to (if it seeks
     boxes); else its fallback.
     """
     n = np.int64(p[P_N])
     belt = s[BELT]
-    near_bias = rule[R_TARGET] == 1
-    bias = np.int64(p[P_LR_BIAS]) if near_bias else 0
+    cells = _candidates(belt, n, rule)
     if get_tiredness(s) >= rule[R_REST_THRESHOLD]:
         human = n + 3
     else:
         human = _chores(s[HUMAN_POS], s[HUMAN_HAS_BOX], belt, n)
         if human < 0:
             human = n - 1
-            best = n + 1  # a distance larger than any real one
-            for cell in range(n):
-                if _candidate(belt, cell, n, rule):
-                    d = abs(cell - bias)
-                    if d < best:  # strict: ties keep the lower cell
-                        best = d
-                        human = cell
+            if rule[R_TARGET] == 1:
+                bias = np.int64(p[P_LR_BIAS])
+                best = n + 1  # a distance larger than any real one
+                for cell in range(n):
+                    if (cells >> cell) & 1 == 1:
+                        d = abs(cell - bias)
+                        if d < best:  # strict: ties keep the lower cell
+                            best = d
+                            human = cell
+            elif cells != 0:
+                human = _lowest_bit(cells)
     target = human if human < n else NO_TARGET
     robot = _chores(s[ROBOT_POS], s[ROBOT_HAS_BOX], belt, n)
     if robot < 0:
         robot = RANDOM_CELL
         if rule[R_ROBOT_SEEKS_BOX] == 1:
-            for cell in range(n):
-                if cell != target and _candidate(belt, cell, n, rule):
-                    robot = cell
-                    break
+            free = cells if target < 0 else cells & ~(np.int64(1) << target)
+            if free != 0:
+                robot = _lowest_bit(free)
         if robot == RANDOM_CELL and rule[R_ROBOT_FALLBACK] == 1:
             robot = 1 if target == 0 and n > 1 else 0
     return robot, human
+
+
+@njit(cache=True, inline="always")
+def _lowest_bit(mask):
+    """The index of the lowest set bit of a non-zero mask."""
+    cell = 0
+    while (mask >> cell) & 1 == 0:
+        cell += 1
+    return cell
 
 
 @njit(cache=True, inline="always")
