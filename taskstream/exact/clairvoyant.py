@@ -1,0 +1,351 @@
+"""The clairvoyant bound alone, over the states reachable under one fixed arrival sequence.
+
+`solve` tables every state reachable under either arrival each step, densely over the
+index space (positions x tiredness codes x 2^n belt bits), so that one pass serves
+Bernoulli arrivals and every fixed sequence; that limits it to n <= 7. The optimum of a
+policy that knows the whole arrival sequence in advance (the clairvoyant bound: no
+online allocator can beat it on that sequence) needs only the states reachable under
+that sequence, where the belt holds a subset of the boxes that arrived in the last n
+steps; and it needs one value (and its packed) a state. So here each stage is a sorted
+array of the reachable states' indices (`space.state_index`, an int64), found with a
+hash set in the forward pass and looked up by binary search in the backward pass: the
+memory is about 8 bytes per reachable (state, stage) pair plus 16 per state of two
+stages, whatever the index space's size.
+
+Successors come from the kernel's `human_outcomes`, `robot_outcomes` and
+`apply_outcome`, grouped exactly as in `_dp` (whose helpers are used); the fixed
+arrival is passed to `apply_outcome` itself. The value equals `solve`'s clairvoyant
+column (tests/exact/test_clairvoyant.py); docs/optimal.md has the figures at n = 9, 13.
+"""
+
+from __future__ import annotations
+
+import resource
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from ..conveyor import ConveyorConfig, ConveyorState, kernel, make_arrivals
+from ..conveyor.arrivals import FixedArrivals
+from ..conveyor.layout import PACKED, STATE_SIZE
+from ..conveyor.state import encode
+from . import _dp
+from .space import build_space, decode_index, state_index
+
+#: Largest memory (bytes) `clairvoyant_bound` accepts to hold by default (its stages'
+#: keys, two stages' values and the forward pass's hash set, counted as it goes).
+MAX_BOUND_BYTES = 8 * 1024**3
+
+#: Relaxations `clairvoyant_bound(relax=...)` knows: each one's optimum is at least the
+#: clairvoyant optimum, so it is still an upper bound on every online allocator.
+RELAXATIONS = {
+    "tireless": "the human never tires (max_tiredness 0: it never fails), and the time "
+    "since rest, which then changes nothing, is dropped from the state. A tireless human "
+    "can copy any policy of the tired one exactly: where the tired human would fail with "
+    "probability q, play with probability q an action that does nothing (putdown away "
+    "from the drop or empty-handed, else pickup), which is all a failure does; so its "
+    "optimum is at least the tired human's.",
+}
+
+_EMPTY = np.int64(-1)
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+@dataclass(frozen=True)
+class ClairvoyantBound:
+    """The clairvoyant optimum of one configuration on one fixed sequence."""
+
+    total_reward: float
+    packed: float
+    """Expected packed of the clairvoyant policy (ties: the lowest joint action)."""
+    sequence: tuple[int, ...]
+    relax: str | None
+    """None: the exact clairvoyant optimum; else the relaxation's (`RELAXATIONS`)."""
+    reachable_states: int
+    """Reachable (state, stage) pairs, stages 0 .. horizon."""
+    largest_stage: int
+    cpu_seconds: float
+    seconds: float
+    peak_bytes: int
+    """The process's resident peak after the solve (Linux `ru_maxrss`)."""
+
+
+@njit(cache=True)
+def _slot(key, shift):
+    return np.int64((np.uint64(key) * _GOLDEN) >> np.uint64(shift))
+
+
+@njit(cache=True)
+def _grow(table, shift):
+    """The hash set `table` rehashed into twice the room."""
+    bigger = np.full(2 * table.shape[0], _EMPTY, dtype=np.int64)
+    mask = bigger.shape[0] - 1
+    for key in table:
+        if key != _EMPTY:
+            h = _slot(key, shift - 1)
+            while bigger[h] != _EMPTY:
+                h = (h + 1) & mask
+            bigger[h] = key
+    return bigger
+
+
+@njit(cache=True)
+def forward_fixed(block, t, p, r_locs, code_start, code_tsr, code_bits, arrival, lump, log2_room):
+    """Indices reachable from the states `block` of stage t under any joint action and the
+    fixed `arrival` (0/1) at step t + 1; returned sorted. `log2_room`: the hash set's
+    initial size, as a power of two (it doubles when half full)."""
+    n = np.int64(p[0])
+    r_dest, r_prob, r_count = _dp.robot_table(n, p)
+    (failed_, dest_, prob_, h_count_, effect_of_, rep_action_, rep_case_, prefix_, slots,
+     rows, r_effect_of, r_rep_action, r_rep_case, keys) = _dp._scratch(n)  # fmt: skip
+    s = np.zeros(STATE_SIZE, dtype=np.int64)
+    nxt = np.zeros(STATE_SIZE, dtype=np.int64)
+    shift = 64 - log2_room
+    table = np.full(np.int64(1) << log2_room, _EMPTY, dtype=np.int64)
+    found = 0
+    for b in range(block.shape[0]):
+        idx = block[b]
+        decode_index(idx, n, r_locs, code_tsr, code_bits, t, s)
+        slot, n_h = _dp._human_part(
+            s, idx, n, p, r_locs, code_start, code_bits, failed_, dest_, prob_, h_count_,
+            effect_of_, rep_action_, rep_case_, prefix_, slots, rows, nxt,
+        )  # fmt: skip
+        failed = failed_[slot]
+        dest = dest_[slot]
+        rep_action = rep_action_[slot]
+        rep_case = rep_case_[slot]
+        prefix = prefix_[slot]
+        n_r = _dp._robot_effects(
+            s, n, p, r_dest, r_count, r_effect_of, r_rep_action, r_rep_case, keys
+        )
+        for e in range(n_h):
+            ha = rep_action[e]
+            i = rep_case[e]
+            for f in range(n_r):
+                ra = r_rep_action[f]
+                kernel.apply_outcome(
+                    s, nxt, ra, ha, failed[ha, i] == 1, dest[ha, i],
+                    r_dest[ra, r_rep_case[f]], arrival, p,
+                )  # fmt: skip
+                k = _lump(prefix[e] + _dp._low_index(nxt, n), n, r_locs, code_bits.shape[0], lump)
+                mask = table.shape[0] - 1
+                h = _slot(k, shift)
+                while table[h] != _EMPTY and table[h] != k:
+                    h = (h + 1) & mask
+                if table[h] == _EMPTY:
+                    table[h] = k
+                    found += 1
+                    if 2 * found > table.shape[0]:
+                        table = _grow(table, shift)
+                        shift -= 1
+    result = np.empty(found, dtype=np.int64)
+    j = 0
+    for key in table:
+        if key != _EMPTY:
+            result[j] = key
+            j += 1
+    result.sort()
+    return result
+
+
+@njit(cache=True, inline="always")
+def _lump(k, n, r_locs, n_codes, lump):
+    """With `lump`, index k with its tiredness code replaced by 0 (see `RELAXATIONS`)."""
+    if not lump:
+        return k
+    low = np.int64(2 * r_locs) << n
+    return (k // low // n_codes * n_codes) * low + k % low
+
+
+@njit(cache=True)
+def _find(keys, k):
+    """The position of `k` in the sorted `keys` (it must be there)."""
+    lo = 0
+    hi = keys.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if keys[mid] < k:
+            lo = mid + 1
+        else:
+            hi = mid
+    if lo == keys.shape[0] or keys[lo] != k:
+        raise ValueError("a successor is not in the next stage")
+    return lo
+
+
+@njit(cache=True)
+def backward_fixed(
+    block, lo, hi, next_keys, t, p, r_locs, code_start, code_tsr, code_bits, weight, arrival,
+    lump, v_next, v_cur,
+):  # fmt: skip
+    """v_cur[b] = (clairvoyant value, its packed) of block[b], lo <= b < hi, from v_next
+    (beside next_keys, stage t + 1). The value is the maximum over joint actions of the
+    expected delivery reward (`weight` a box delivered at step t + 1) plus next value."""
+    n = np.int64(p[0])
+    width = n + 4
+    r_dest, r_prob, r_count = _dp.robot_table(n, p)
+    (failed_, dest_, prob_, h_count_, effect_of_, rep_action_, rep_case_, prefix_, slots,
+     rows, r_effect_of, r_rep_action, r_rep_case, keys) = _dp._scratch(n)  # fmt: skip
+    s = np.zeros(STATE_SIZE, dtype=np.int64)
+    nxt = np.zeros(STATE_SIZE, dtype=np.int64)
+    max_h = width * (n + 1)
+    max_r = width * n
+    w = np.zeros(max_h * max_r * 2, dtype=np.float64)
+    q = np.zeros(width * width, dtype=np.float64)
+    r_val = np.zeros(max_h, dtype=np.float64)
+    hv = np.zeros(max_h, dtype=np.float64)
+    rv = np.zeros(max_r, dtype=np.float64)
+    out = np.zeros(2, dtype=np.float64)
+    for b in range(lo, hi):
+        idx = block[b]
+        decode_index(idx, n, r_locs, code_tsr, code_bits, t, s)
+        slot, n_h = _dp._human_part(
+            s, idx, n, p, r_locs, code_start, code_bits, failed_, dest_, prob_, h_count_,
+            effect_of_, rep_action_, rep_case_, prefix_, slots, rows, nxt,
+        )  # fmt: skip
+        failed = failed_[slot]
+        dest = dest_[slot]
+        prob = prob_[slot]
+        h_count = h_count_[slot]
+        effect_of = effect_of_[slot]
+        rep_action = rep_action_[slot]
+        rep_case = rep_case_[slot]
+        prefix = prefix_[slot]
+        n_r = _dp._robot_effects(
+            s, n, p, r_dest, r_count, r_effect_of, r_rep_action, r_rep_case, keys
+        )
+        for e in range(n_h):
+            ha = rep_action[e]
+            i = rep_case[e]
+            for f in range(n_r):
+                ra = r_rep_action[f]
+                kernel.apply_outcome(
+                    s, nxt, ra, ha, failed[ha, i] == 1, dest[ha, i],
+                    r_dest[ra, r_rep_case[f]], arrival, p,
+                )  # fmt: skip
+                k = prefix[e] + _dp._low_index(nxt, n)
+                j = _find(next_keys, _lump(k, n, r_locs, code_bits.shape[0], lump))
+                d = np.float64(nxt[PACKED])
+                base = (e * n_r + f) * 2
+                w[base] = d * weight + v_next[j, 0]
+                w[base + 1] = d + v_next[j, 1]
+        for ra in range(width):
+            for e in range(n_h):
+                acc = 0.0
+                for jj in range(r_count[ra]):
+                    acc += r_prob[ra, jj] * w[(e * n_r + r_effect_of[ra, jj]) * 2]
+                r_val[e] = acc
+            for ha in range(width):
+                acc = 0.0
+                for i in range(h_count[ha]):
+                    acc += prob[ha, i] * r_val[effect_of[ha, i]]
+                q[ra * width + ha] = acc
+        best = _dp._argmax(q)
+        _dp._human_dist(best % width, h_count, effect_of, prob, n_h, hv)
+        _dp._robot_dist(best // width, n, r_count, r_effect_of, r_prob, n_r, rv)
+        _dp._expect(w, n_r, 2, hv, rv, n_h, 0, 2, out)
+        v_cur[b, 0] = q[best]
+        v_cur[b, 1] = out[1]
+
+
+@njit(cache=True, parallel=True)
+def backward_fixed_parallel(
+    block, chunks, next_keys, t, p, r_locs, code_start, code_tsr, code_bits, weight, arrival,
+    lump, v_next, v_cur,
+):  # fmt: skip
+    """`backward_fixed` over block, split in `chunks` pieces run on numba's threads."""
+    size = block.shape[0]
+    for c in prange(chunks):
+        backward_fixed(
+            block, c * size // chunks, (c + 1) * size // chunks, next_keys, t, p, r_locs,
+            code_start, code_tsr, code_bits, weight, arrival, lump, v_next, v_cur,
+        )  # fmt: skip
+
+
+def fixed_bits(config: ConveyorConfig, sequence) -> tuple[int, ...]:
+    """The first `horizon` bits of a fixed arrival sequence ("paper", "boxpusher", a 0/1
+    string or sequence); a one-line error for anything else."""
+    if sequence is None:
+        raise ValueError("sequence: got None; allowed: a fixed 0/1 sequence or its name")
+    source = make_arrivals(list(sequence) if not isinstance(sequence, str) else sequence)
+    if not isinstance(source, FixedArrivals):
+        raise ValueError(f"sequence: got {sequence!r}; allowed: a fixed 0/1 sequence or its name")
+    return tuple(int(b) for b in source.draw(config.horizon))
+
+
+def clairvoyant_bound(
+    config: ConveyorConfig,
+    sequence="paper",
+    *,
+    max_bytes: int = MAX_BOUND_BYTES,
+    parallel: bool = False,
+    progress: Callable[[str, int, int], None] | None = None,
+    relax: str | None = None,
+) -> ClairvoyantBound:
+    """The clairvoyant optimum of `config` on the fixed `sequence`: the best expected total
+    reward of any policy that knows every arrival in advance, an upper bound on every
+    online allocator's on that sequence (V*'s policy included).
+
+    `max_bytes` refuses, in one line, a solve whose stages and tables grow past it (it is
+    checked after every forward stage). `parallel` runs the backward pass on numba's
+    threads. `progress(phase, done, total)` is called after every stage. `relax` names
+    one of `RELAXATIONS` to solve instead: a looser upper bound over fewer states.
+    """
+    bits = fixed_bits(config, sequence)
+    if relax not in (None, *RELAXATIONS):
+        raise ValueError(
+            f"relax: got {relax!r}; allowed: None, {', '.join(map(repr, RELAXATIONS))}"
+        )
+    lump = relax == "tireless"
+    if lump:
+        config = replace(config, max_tiredness=0.0)
+    tic, cpu = time.perf_counter(), time.process_time()
+    space = build_space(config)
+    p = config.params()
+    horizon = config.horizon
+    s0 = encode(ConveyorState.initial(config.n, config.start), config.n)
+    tables = (space.robot_locations, space.code_start, space.code_tsr, space.code_bits)
+    stages = [np.array([state_index(s0, config.n, tables[0], space.code_start, space.code_bits)])]
+    held = 0
+    for t in range(horizon):
+        room = max(10, int(np.ceil(np.log2(max(2 * len(stages[t]), 1)))) + 1)
+        stages.append(forward_fixed(stages[t], t, p, *tables, bits[t], lump, room))
+        held += stages[-1].nbytes
+        need = held + 32 * max(len(b) for b in stages)
+        if need > max_bytes:
+            raise ValueError(
+                f"n: got {config.n} (horizon {config.horizon}), a clairvoyant bound holding "
+                f"over {need / 1e9:.2f} GB by stage {t + 1} ({len(stages[-1]):,} states); "
+                f"allowed: at most {max_bytes / 1e9:.2f} GB; raise it with max_bytes "
+                "(--max-memory-mb)"
+            )
+        if progress is not None:
+            progress("forward", t + 1, horizon)
+    weights = config.delivery_reward * np.cumsum(1.0 / np.arange(horizon, 0, -1))[::-1]
+    v_next = np.zeros((len(stages[horizon]), 2))
+    for done, t in enumerate(reversed(range(horizon)), start=1):
+        block = stages[t]
+        v_cur = np.empty((len(block), 2))
+        args = (stages[t + 1], t, p, *tables, weights[t], bits[t], lump, v_next, v_cur)
+        if parallel:
+            backward_fixed_parallel(block, 16 * numba.get_num_threads(), *args)
+        else:
+            backward_fixed(block, 0, len(block), *args)
+        v_next = v_cur
+        if progress is not None:
+            progress("backward", done, horizon)
+    return ClairvoyantBound(
+        total_reward=-config.step_cost * horizon + float(v_next[0, 0]),
+        packed=float(v_next[0, 1]),
+        sequence=bits,
+        relax=relax,
+        reachable_states=sum(len(b) for b in stages),
+        largest_stage=max(len(b) for b in stages),
+        cpu_seconds=time.process_time() - cpu,
+        seconds=time.perf_counter() - tic,
+        peak_bytes=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+    )
