@@ -6,7 +6,8 @@ import argparse
 import json
 
 from ..conveyor import ConveyorModel
-from ..exact import MAX_SOLVE_BYTES, exact_values
+from ..exact import MAX_SOLVE_BYTES, estimated_bytes, exact_values
+from ..exact.clairvoyant import MAX_BOUND_BYTES, RELAXATIONS, bound_values
 from .common import CliError, add_scenario_flags, int_arg, scenario_from_args
 
 
@@ -29,10 +30,23 @@ def add_parser(commands, argv: list[str]) -> None:
     parser.add_argument(
         "--max-memory-mb",
         type=int_arg,
-        default=MAX_SOLVE_BYTES // 2**20,
+        default=None,
         metavar="MB",
         help="refuse configurations whose solve would allocate more than this many MiB "
-        f"(default {MAX_SOLVE_BYTES // 2**20}: n <= 7 at horizon 30)",
+        f"(default {MAX_SOLVE_BYTES // 2**20}: n <= 7 at horizon 30; for the bound alone "
+        f"{MAX_BOUND_BYTES // 2**20})",
+    )
+    parser.add_argument(
+        "--bound-only",
+        action="store_true",
+        help="compute the clairvoyant bound alone, over the fixed sequence's reachable "
+        "states (any n; automatic when the exact solve is over --max-memory-mb)",
+    )
+    parser.add_argument(
+        "--relax",
+        choices=sorted(RELAXATIONS),
+        default=None,
+        help="with the bound: a looser upper bound over fewer states (docs/optimal.md)",
     )
     add_scenario_flags(parser)
     parser.set_defaults(handler=run)
@@ -42,14 +56,28 @@ def run(args: argparse.Namespace) -> int:
     config = scenario_from_args(args)
     ConveyorModel(config)  # the same validation as every command
     bar = None if args.json else _ProgressBar()
+    mb = args.max_memory_mb
+    limit = MAX_SOLVE_BYTES if mb is None else mb * 2**20
+    bound_only = args.bound_only or args.relax is not None
     try:
-        values = exact_values(
-            config,
-            args.arrivals,
-            rules="boxpusher" if args.preset == "boxpusher" else "spec",
-            progress=bar,
-            max_bytes=args.max_memory_mb * 2**20,
-        )
+        if not bound_only and args.arrivals != "bernoulli":
+            bound_only = estimated_bytes(config) > limit
+        if bound_only:
+            values = bound_values(
+                config,
+                args.arrivals,
+                relax=args.relax,
+                max_bytes=MAX_BOUND_BYTES if mb is None else limit,
+                progress=bar,
+            )
+        else:
+            values = exact_values(
+                config,
+                args.arrivals,
+                rules="boxpusher" if args.preset == "boxpusher" else "spec",
+                progress=bar,
+                max_bytes=limit,
+            )
     except ValueError as err:
         raise CliError(str(err)) from None
     finally:
@@ -82,7 +110,28 @@ class _ProgressBar:
             bar.close()
 
 
+def format_bound(values: dict) -> str:
+    c = values["config"]
+    b = values["bound"]
+    return "\n".join(
+        [
+            f"clairvoyant bound: n={c['n']}, horizon {c['horizon']}, lr_bias {c['lr_bias']}; "
+            f"fixed sequence {values['sequence']}",
+            f"{values['reachable_states']:,} reachable (state, stage) pairs (largest stage "
+            f"{b['largest_stage']:,}), {b['cpu_seconds']:.1f} CPU s, peak "
+            f"{b['peak_bytes'] / 2**20:.0f} MiB",
+            "",
+            f"{'relaxed bound' if b['relax'] else 'clairvoyant bound'}: total reward "
+            f"{b['total_reward']:.6f}, packed {b['packed']:.6f}",
+            f"({b['what']}; no online allocator beats it on this sequence. V* and the "
+            "allocators' exact values were not computed.)",
+        ]
+    )
+
+
 def format_table(values: dict) -> str:
+    if values.get("bound") is not None:
+        return format_bound(values)
     c = values["config"]
     seq = values["sequence"]
     lines = [

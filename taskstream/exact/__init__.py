@@ -2,6 +2,7 @@
 evaluation, and the clairvoyant bound (docs/optimal.md)."""
 
 from .allocator import OptimalAllocator
+from .clairvoyant import RELAXATIONS, ClairvoyantBound, bound_values, clairvoyant_bound
 from .solve import (
     ALLOCATORS,
     MAX_SOLVE_BYTES,
@@ -19,6 +20,10 @@ from .space import StateSpace, build_space
 
 __all__ = [
     "OptimalAllocator",
+    "RELAXATIONS",
+    "ClairvoyantBound",
+    "bound_values",
+    "clairvoyant_bound",
     "ALLOCATORS",
     "MAX_SOLVE_BYTES",
     "Solution",

@@ -349,3 +349,51 @@ def clairvoyant_bound(
         seconds=time.perf_counter() - tic,
         peak_bytes=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
     )
+
+
+def bound_values(
+    config: ConveyorConfig,
+    arrivals="paper",
+    *,
+    relax: str | None = None,
+    max_bytes: int = MAX_BOUND_BYTES,
+    parallel: bool = False,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> dict:
+    """`clairvoyant_bound` as a JSON-ready dict shaped like `exact_values`'s: v_star,
+    clairvoyant and allocators are None (not computed), "bound" holds the figures, and
+    "optimum" the bound (optimum_kind "clairvoyant", or "relaxed" with `relax`)."""
+    if not isinstance(make_arrivals(arrivals, config.p_arrival), FixedArrivals):
+        raise ValueError(
+            f'arrivals: got {arrivals!r}; allowed: a fixed sequence ("paper", '
+            '"boxpusher", 0/1) for the clairvoyant bound, which bounds nothing under '
+            "Bernoulli arrivals"
+        )
+    b = clairvoyant_bound(
+        config, arrivals, relax=relax, max_bytes=max_bytes, parallel=parallel, progress=progress
+    )
+    pair = {"total_reward": b.total_reward, "packed": b.packed}
+    return {
+        "config": config.to_dict(),
+        "arrivals": make_arrivals(arrivals).describe(),
+        "rules": None,
+        "sequence": "".join(map(str, b.sequence)),
+        "v_star": None,
+        "clairvoyant": None if relax else pair,
+        "optimum": pair,
+        "optimum_kind": "relaxed" if relax else "clairvoyant",
+        "allocators": None,
+        "bound": {
+            **pair,
+            "relax": relax,
+            "what": RELAXATIONS[relax]
+            if relax
+            else "the clairvoyant optimum: the best "
+            "expected total reward knowing the whole arrival sequence in advance",
+            "largest_stage": b.largest_stage,
+            "cpu_seconds": b.cpu_seconds,
+            "peak_bytes": b.peak_bytes,
+        },
+        "reachable_states": b.reachable_states,
+        "seconds": b.seconds,
+    }

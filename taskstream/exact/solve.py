@@ -277,8 +277,13 @@ def exact_values(
     rules: str = "spec",
     progress: Callable[[str, int, int], None] | None = None,
     max_bytes: int = MAX_SOLVE_BYTES,
+    bound: bool = False,
 ) -> dict:
     """The exact figures for `config` under `arrivals`, as one JSON-ready dict.
+
+    `bound`: for a configuration over `max_bytes` and a fixed sequence, return the
+    clairvoyant bound alone (`clairvoyant.bound_values`: v_star and allocators None, a
+    "bound" entry) instead of refusing it.
 
     `rules` names the variant of greedy and heuristic evaluated: "spec" or "boxpusher"
     (the allocators' presets).
@@ -303,6 +308,10 @@ def exact_values(
             f"rules: got {rules!r}; allowed: {', '.join(repr(k) for k in RULE_PRESETS)}"
         )
     variants = RULE_PRESETS[rules]
+    if bound and fixed and estimated_bytes(config) > max_bytes:
+        from .clairvoyant import bound_values
+
+        return {**bound_values(config, arrivals, progress=progress), "rules": rules}
     check_size(config, max_bytes, sequence=sequence is not None)
     if progress is None:
         solution = cached_solve(config, sequence, variants["greedy"], variants["heuristic"])

@@ -1,10 +1,13 @@
 """The clairvoyant bound over the fixed sequence's reachable states (`clairvoyant_bound`)
 equals `solve`'s clairvoyant column; its relaxation is an upper bound on it."""
 
+import json
+
 import pytest
 
+from taskstream.cli import main
 from taskstream.conveyor import ConveyorConfig
-from taskstream.exact import solve
+from taskstream.exact import exact_values, solve
 from taskstream.exact.clairvoyant import clairvoyant_bound
 
 
@@ -54,3 +57,29 @@ def test_one_line_errors(kwargs, message):
     with pytest.raises(ValueError, match=message) as err:
         clairvoyant_bound(ConveyorConfig(n=3), **kwargs)
     assert "\n" not in str(err.value)
+
+
+def test_exact_values_gives_the_bound_beyond_the_limit():
+    config = ConveyorConfig(n=3)
+    values = exact_values(config, "paper", max_bytes=1000, bound=True)
+    assert values["v_star"] is None and values["allocators"] is None
+    expected = clairvoyant_bound(config, "paper").total_reward
+    assert values["optimum"]["total_reward"] == pytest.approx(expected, abs=1e-12)
+    assert values["bound"]["relax"] is None and values["optimum_kind"] == "clairvoyant"
+    with pytest.raises(ValueError, match="n: got 3"):
+        exact_values(config, "paper", max_bytes=1000)
+
+
+def test_cli_bound_only(capsys):
+    assert main(["optimal", "--n", "2", "--bound-only", "--json"]) == 0
+    values = json.loads(capsys.readouterr().out)
+    expected = clairvoyant_bound(ConveyorConfig(n=2), "paper").total_reward
+    assert values["bound"]["total_reward"] == pytest.approx(expected, abs=1e-12)
+    assert main(["optimal", "--n", "2", "--relax", "tireless"]) == 0
+    assert "relaxed bound: total reward" in capsys.readouterr().out
+
+
+def test_cli_one_line_errors(capsys):
+    assert main(["optimal", "--n", "2", "--bound-only", "--arrivals", "bernoulli"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "arrivals: got 'bernoulli'" in err and "\n" not in err
