@@ -135,5 +135,5 @@ def test_cli_prints_table_and_json(capsys):
     values = json.loads(capsys.readouterr().out)
     assert set(values["allocators"]) == {"optimal", "random", "greedy", "heuristic"}
     assert values["clairvoyant"]["total_reward"] >= values["allocators"]["optimal"]["total_reward"]
-    assert main(["optimal", "--n", "9"]) == 2
+    assert main(["optimal", "--n", "9", "--arrivals", "bernoulli"]) == 2  # no bound without a list
     assert "at most" in capsys.readouterr().err
