@@ -135,5 +135,8 @@ def test_cli_prints_table_and_json(capsys):
     values = json.loads(capsys.readouterr().out)
     assert set(values["allocators"]) == {"optimal", "random", "greedy", "heuristic"}
     assert values["clairvoyant"]["total_reward"] >= values["allocators"]["optimal"]["total_reward"]
-    assert main(["optimal", "--n", "9"]) == 2
+    assert main(["optimal", "--n", "9", "--arrivals", "bernoulli"]) == 2
     assert "at most" in capsys.readouterr().err
+    # Over the limit on a fixed sequence: the clairvoyant bound alone.
+    assert main(["optimal", "--n", "3", "--horizon", "4", "--max-memory-mb", "1"]) == 0
+    assert "allocators' exact values were not computed" in capsys.readouterr().out
