@@ -116,6 +116,7 @@ RULE_PRESETS = {
     "boxpusher": {"greedy": BOXPUSHER_GREEDY, "heuristic": BOXPUSHER_HEURISTIC},
 }
 _SPEC_GREEDY_VECTOR = SPEC_GREEDY.vector()
+_SPEC_HEURISTIC_VECTOR = SPEC_HEURISTIC.vector()
 
 
 def changed_options(settings: RuleSettings, base: RuleSettings) -> dict:
@@ -200,9 +201,7 @@ def _lowest_bit(mask):
 @njit(cache=True, inline="always")
 def heuristic_choice(s, p, rest_threshold):
     """Algorithm 1 (docs/scenario.md): `rule_choice` with next-step cells and a rest threshold."""
-    rule = np.empty(RULE_SIZE, dtype=np.float64)
-    rule[:] = _SPEC_GREEDY_VECTOR
-    rule[R_TARGET] = 1
+    rule = _SPEC_HEURISTIC_VECTOR.copy()
     rule[R_REST_THRESHOLD] = rest_threshold
     return rule_choice(s, p, rule)
 
