@@ -2,6 +2,7 @@
 
 from .base import Allocator, AllocatorLike
 from .heuristic import GreedyAllocator, HeuristicAllocator
+from .joint import JointAllocator
 from .mcts import MctsAllocator
 from .registry import (
     allocator_option_help,
@@ -17,6 +18,7 @@ register("random", RandomAllocator)
 register("greedy", GreedyAllocator)
 register("heuristic", HeuristicAllocator)
 register("mcts", MctsAllocator)
+register("joint", JointAllocator)
 
 
 def _optimal(model, seed=None, *, arrivals="bernoulli", max_bytes=None):
@@ -34,6 +36,7 @@ __all__ = [
     "AllocatorLike",
     "GreedyAllocator",
     "HeuristicAllocator",
+    "JointAllocator",
     "MctsAllocator",
     "RandomAllocator",
     "allocator_option_help",

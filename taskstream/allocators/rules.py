@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 from numba import njit
 
-from ..conveyor.config import P_LR_BIAS, P_N
+from ..conveyor.config import P_LR_BIAS, P_N, P_REST_LOCATION
 from ..conveyor.kernel import can_pickup, can_putdown
 from ..conveyor.layout import (
     BELT,
@@ -25,6 +25,7 @@ from ..conveyor.layout import (
     HUMAN_POS,
     ROBOT_HAS_BOX,
     ROBOT_POS,
+    TIME_STEP,
     get_tiredness,
 )
 
@@ -35,6 +36,7 @@ NO_TARGET = -1
 
 TARGETS = ("current_cell", "next_step_cell")
 FALLBACKS = ("random_cell", "lowest_free_cell")
+ROBOT_TARGETS = ("lowest", "far_from_bias")
 
 # Slots of a rule vector.
 R_TARGET = 0  # index in TARGETS
@@ -42,7 +44,11 @@ R_ENTRY_BOX = 1  # 1: a box is assumed just beyond the entry (cell n-1 always a 
 R_ROBOT_SEEKS_BOX = 2  # 1: the robot looks for a box cell before falling back
 R_ROBOT_FALLBACK = 3  # index in FALLBACKS
 R_REST_THRESHOLD = 4  # the human rests at this tiredness or more (inf: never)
-RULE_SIZE = 5
+R_REST_WHEN_IDLE = 5  # 1: a tired human with nothing to do rests instead of waiting at n-1
+R_LAST_REST = 6  # the human rests only before this time step (inf: always)
+R_ROBOT_TARGET = 7  # index in ROBOT_TARGETS
+R_ROBOT_YIELDS = 8  # 1: the robot keeps off the drop-off while the human ends its step there
+RULE_SIZE = 9
 
 
 @dataclass(frozen=True)
@@ -64,6 +70,18 @@ class RuleSettings:
     'lowest_free_cell' the human is not sent to (the authors' goto_0, or goto_1)."""
     rest_threshold: float | None = None
     """The human rests at this tiredness or more; None: never (greedy)."""
+    rest_when_idle: bool = False
+    """A human with no chore and no box to go for rests (if at all tired) rather than wait
+    at cell n-1: the idle step is free recovery."""
+    last_rest: int | None = None
+    """The human rests only before this time step (a rest late in the trial cannot pay
+    back); None: any time."""
+    robot_target: str = "lowest"
+    """Which free box cell the robot takes: the 'lowest' (leaves soonest), or the one
+    'far_from_bias' (the human, drifting towards lr_bias, is surest of the near ones)."""
+    robot_yields: bool = False
+    """The robot does not head for (or stay at) the drop-off when the human's action ends
+    its step there, which would be a collision; it rests instead."""
 
     def __post_init__(self) -> None:
         if self.target not in TARGETS:
@@ -78,6 +96,19 @@ class RuleSettings:
                 f"robot_fallback: got {self.robot_fallback!r}; allowed: "
                 f"{', '.join(repr(f) for f in FALLBACKS)}"
             )
+        for name in ("rest_when_idle", "robot_yields"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ValueError(f"{name}: got {getattr(self, name)!r}; allowed: true or false")
+        if self.robot_target not in ROBOT_TARGETS:
+            raise ValueError(
+                f"robot_target: got {self.robot_target!r}; allowed: "
+                f"{', '.join(repr(t) for t in ROBOT_TARGETS)}"
+            )
+        last = self.last_rest
+        if last is not None and not (
+            isinstance(last, (int, np.integer)) and not isinstance(last, bool) and last >= 0
+        ):
+            raise ValueError(f"last_rest: got {last!r}; allowed: a time step >= 0, or none")
         t = self.rest_threshold
         if t is not None and (
             not isinstance(t, (int, float, np.integer, np.floating))
@@ -94,6 +125,10 @@ class RuleSettings:
         v[R_ROBOT_SEEKS_BOX] = float(self.robot_seeks_box)
         v[R_ROBOT_FALLBACK] = FALLBACKS.index(self.robot_fallback)
         v[R_REST_THRESHOLD] = math.inf if self.rest_threshold is None else self.rest_threshold
+        v[R_REST_WHEN_IDLE] = float(self.rest_when_idle)
+        v[R_LAST_REST] = math.inf if self.last_rest is None else self.last_rest
+        v[R_ROBOT_TARGET] = ROBOT_TARGETS.index(self.robot_target)
+        v[R_ROBOT_YIELDS] = float(self.robot_yields)
         return v
 
 
@@ -150,23 +185,26 @@ def _candidates(belt, n, rule):
 def rule_choice(s, p, rule):
     """The joint action (robot, human) of the rule-based allocator `rule` in row `s`.
 
-    Human: rest when tired; else pickup, putdown, goto_drop; else the candidate cell
-    (see `_candidates`) nearest lr_bias under 'next_step_cell', the lowest under
-    'current_cell' (ties: the lower cell); with none, goto_{n-1}. Robot: the same
-    chores; else the lowest candidate cell the human is not sent to (if it seeks
-    boxes); else its fallback.
+    Human: rest when tired (before `last_rest`); else pickup, putdown, goto_drop; else
+    the candidate cell (see `_candidates`) nearest lr_bias under 'next_step_cell', the
+    lowest under 'current_cell' (ties: the lower cell); with none, goto_{n-1} (or rest,
+    if tired and `rest_when_idle`). Robot: the same chores (keeping off the drop-off
+    the human ends at, if it yields); else the lowest candidate cell the human is not
+    sent to (or the one farthest from lr_bias), if it seeks boxes; else its fallback.
     """
     n = np.int64(p[P_N])
     belt = s[BELT]
     cells = _candidates(belt, n, rule)
-    if get_tiredness(s) >= rule[R_REST_THRESHOLD]:
+    tired = get_tiredness(s)
+    may_rest = s[TIME_STEP] < rule[R_LAST_REST]
+    bias = np.int64(p[P_LR_BIAS])
+    if may_rest and tired >= rule[R_REST_THRESHOLD]:
         human = n + 3
     else:
         human = _chores(s[HUMAN_POS], s[HUMAN_HAS_BOX], belt, n)
         if human < 0:
             human = n - 1
             if rule[R_TARGET] == 1:
-                bias = np.int64(p[P_LR_BIAS])
                 best = n + 1  # a distance larger than any real one
                 for cell in range(n):
                     if (cells >> cell) & 1 == 1:
@@ -176,17 +214,46 @@ def rule_choice(s, p, rule):
                             human = cell
             elif cells != 0:
                 human = _lowest_bit(cells)
+            if cells == 0 and rule[R_REST_WHEN_IDLE] == 1 and may_rest and tired > 0.0:
+                human = n + 3
     target = human if human < n else NO_TARGET
     robot = _chores(s[ROBOT_POS], s[ROBOT_HAS_BOX], belt, n)
+    if rule[R_ROBOT_YIELDS] == 1 and (robot == n + 1 or robot == n + 2):
+        if _human_ends_at_drop(s[HUMAN_POS], human, n, p):
+            robot = n + 3
     if robot < 0:
         robot = RANDOM_CELL
         if rule[R_ROBOT_SEEKS_BOX] == 1:
             free = cells if target < 0 else cells & ~(np.int64(1) << target)
             if free != 0:
-                robot = _lowest_bit(free)
+                if rule[R_ROBOT_TARGET] == 0:
+                    robot = _lowest_bit(free)
+                else:
+                    robot = _farthest_bit(free, bias, n)
         if robot == RANDOM_CELL and rule[R_ROBOT_FALLBACK] == 1:
             robot = 1 if target == 0 and n > 1 else 0
     return robot, human
+
+
+@njit(cache=True, inline="always")
+def _human_ends_at_drop(pos, human, n, p):
+    """Whether the human's action, if it does not fail, leaves it at the drop-off."""
+    if human == n + 1:
+        return True
+    stays = human == n or human == n + 2 or (human == n + 3 and p[P_REST_LOCATION] == 0)
+    return pos == n and stays
+
+
+@njit(cache=True, inline="always")
+def _farthest_bit(mask, cell, n):
+    """The set bit of a non-zero mask farthest from `cell` (ties: the lower)."""
+    best = -1
+    best_d = -1
+    for c in range(n):
+        if (mask >> c) & 1 == 1 and abs(c - cell) > best_d:
+            best_d = abs(c - cell)
+            best = c
+    return best
 
 
 @njit(cache=True, inline="always")

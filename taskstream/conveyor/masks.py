@@ -39,17 +39,27 @@ def agent_place(s, agent):
     return s[HUMAN_POS], s[HUMAN_HAS_BOX]
 
 
+@njit(cache=True, inline="always")
+def is_useful(s, agent, action, p):
+    """Whether `action` of `agent` in row `s` is in its mask (the rules above)."""
+    n = np.int64(p[P_N])
+    pos, has_box = agent_place(s, agent)
+    if action < n:
+        return pos != action
+    if action == n:
+        return can_pickup(pos, has_box, s[BELT], n)
+    if action == n + 1:
+        return pos != n
+    if action == n + 2:
+        return can_putdown(pos, has_box, n)
+    return True
+
+
 @njit(cache=True)
 def action_mask(s, agent, p, out):
     """Write into `out` [n + 4] (int8) 1 for each useful action of `agent` in row `s`."""
-    n = np.int64(p[P_N])
-    pos, has_box = agent_place(s, agent)
-    for cell in range(n):
-        out[cell] = 0 if pos == cell else 1
-    out[n] = 1 if can_pickup(pos, has_box, s[BELT], n) else 0
-    out[n + 1] = 0 if pos == n else 1
-    out[n + 2] = 1 if can_putdown(pos, has_box, n) else 0
-    out[n + 3] = 1
+    for action in range(np.int64(p[P_N]) + 4):
+        out[action] = 1 if is_useful(s, agent, action, p) else 0
     return out
 
 

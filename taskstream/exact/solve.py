@@ -75,6 +75,9 @@ class Solution:
     heuristic: RuleSettings
     """Likewise for the heuristic."""
     seconds: float
+    v_star: tuple[np.ndarray, ...] | None = field(default=None, repr=False)
+    """[horizon + 1] float64 arrays beside stages[t] (`solve(keep_values=True)`): V* of each
+    reachable state, scored by delivery from its stage on, step costs left out."""
 
     @property
     def reachable_states(self) -> int:
@@ -104,6 +107,45 @@ class Solution:
         joint = int(table[t][pos])
         width = self.config.n + 4
         return joint // width, joint % width
+
+    def _position(self, state: ConveyorState) -> int:
+        t = state.time_step
+        if not 0 <= t <= self.config.horizon:
+            raise ValueError(
+                f"state.time_step: got {t}; allowed: 0 .. {self.config.horizon} (the horizon)"
+            )
+        idx = self.space.index(state)
+        block = self.stages[t]
+        pos = int(np.searchsorted(block, idx))
+        if idx < 0 or pos >= len(block) or block[pos] != idx:
+            raise ValueError("state: not reachable from the initial state at its time step")
+        return pos
+
+    def state_value(self, state: ConveyorState) -> float:
+        """V*(state): the optimal expected reward from `state` to the horizon (its step
+        costs included, the already packed boxes' later credit left out), under
+        Bernoulli arrivals. Needs `solve(keep_values=True)`."""
+        if self.v_star is None:
+            raise ValueError("state_value: solve with keep_values=True to keep V*")
+        remaining = self.config.horizon - state.time_step
+        return float(self.v_star[state.time_step][self._position(state)]) - (
+            self.config.step_cost * remaining
+        )
+
+    def action_value(self, model, state: ConveyorState, robot, human) -> float:
+        """Q*(state, action) on the same scale as `state_value`: the expected reward of
+        the step (scored by delivery) plus V* of where it leads. V*(s) - Q*(s, a) is the
+        regret of playing a there; summed along a policy's trials it is, in expectation,
+        that policy's gap below V*."""
+        weights = _reward_weights(self.config)
+        t = state.time_step
+        total = 0.0
+        for prob, successor, _ in model.transitions(state, robot, human):
+            delivered = successor.packed - state.packed
+            total += prob * (
+                delivered * weights[t] - self.config.step_cost + self.state_value(successor)
+            )
+        return total
 
 
 def estimated_table_states(config: ConveyorConfig) -> int:
@@ -161,6 +203,7 @@ def solve(
     progress: Callable[[str, int, int], None] | None = None,
     v_star_only: bool = False,
     parallel: bool = False,
+    keep_values: bool = False,
 ) -> Solution:
     """Dynamic programming over the reachable states of `config`'s horizon.
 
@@ -171,6 +214,7 @@ def solve(
     configuration whose `estimated_bytes` is larger. `v_star_only` computes V* (and its
     policy) alone: `values` then holds "bernoulli" "optimal" only. `parallel` runs the
     backward pass on numba's threads (`numba.set_num_threads`); the values are the same.
+    `keep_values` keeps V* of every reachable state (`Solution.state_value`).
     """
     check_size(config, max_bytes, sequence=sequence is not None, v_star_only=v_star_only)
     bits = None
@@ -206,6 +250,7 @@ def solve(
     v_cur = np.zeros_like(v_next)
     policy = [None] * horizon
     clairvoyant = [None] * horizon
+    v_star = [None] * horizon + [np.zeros(len(stages[horizon]))] if keep_values else None
     for done, t in enumerate(reversed(range(horizon)), start=1):
         block = stages[t]
         policy[t] = np.empty(len(block), dtype=np.int16)
@@ -221,6 +266,8 @@ def solve(
                 block, 0, len(block), t, p, *tables, weights[t], bit, *rules,
                 v_next, v_cur, policy[t], clairvoyant[t],
             )  # fmt: skip
+        if v_star is not None:
+            v_star[t] = v_cur[block, _dp.B_OPTIMAL].copy()
         v_next, v_cur = v_cur, v_next
         if progress is not None:
             progress("backward", done, horizon)
@@ -247,6 +294,7 @@ def solve(
         greedy=greedy,
         heuristic=heuristic,
         seconds=time.perf_counter() - tic,
+        v_star=tuple(v_star) if v_star is not None else None,
     )
 
 

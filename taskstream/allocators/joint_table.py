@@ -1,0 +1,92 @@
+"""The joint search's memory: a transposition table of decision nodes, as flat arrays.
+
+A node is a state the search reached, keyed by its row with `packed` and `missed`
+zeroed: the search scores each delivery when it happens (`joint_search`), so those two
+counters do not change what is to come, and states that differ only in them share one
+node, however they were reached. A node holds the human's arms; a human arm once tried
+owns a *block*, the robot's arms given that human action, so a joint action costs two
+choices of n + 4 arms each instead of one of (n + 4)^2. The table outlives a decision:
+the next decision's root is usually already in it, with what was learnt about it.
+
+Ids are row indices; `index` is an open-addressing hash set of node ids (-1: empty)
+whose size is a power of two, at most half full.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..conveyor.layout import STATE_SIZE
+
+NONE = -1
+
+# Slots of `counts`, int64.
+C_NODES = 0
+C_BLOCKS = 1
+
+
+class JointTable:
+    """The arrays of one search (one worker), reused across decisions and grown on demand.
+
+    `capacity` nodes and as many blocks; `arms` = n + 4.
+    """
+
+    def __init__(self, arms: int, capacity: int = 4096) -> None:
+        self.arms = arms
+        self._allocate(max(int(capacity), 64))
+
+    def _allocate(self, capacity: int) -> None:
+        a = self.arms
+        self.capacity = capacity
+        self.keys = np.zeros((capacity, STATE_SIZE), dtype=np.int64)  # [N, STATE_SIZE]
+        self.node_visits = np.zeros(capacity, dtype=np.int64)  # [N]
+        self.prior = np.zeros((capacity, 2), dtype=np.int64)  # [N, (robot, human)] of the rule
+        self.arm_visits = np.zeros((capacity, a), dtype=np.int64)  # [N, A] human arms
+        self.arm_value = np.zeros((capacity, a), dtype=np.float64)  # [N, A] sums of returns
+        self.arm_block = np.full((capacity, a), NONE, dtype=np.int64)  # [N, A] robot block
+        self.block_visits = np.zeros((capacity, a), dtype=np.int64)  # [B, A] robot arms
+        self.block_value = np.zeros((capacity, a), dtype=np.float64)  # [B, A]
+        self.index = np.full(4 * capacity, NONE, dtype=np.int64)  # hash set of node ids
+        self.counts = np.zeros(2, dtype=np.int64)
+
+    def clear(self) -> None:
+        self.counts[:] = 0
+        self.index[:] = NONE
+
+    @property
+    def n_nodes(self) -> int:
+        return int(self.counts[C_NODES])
+
+    @property
+    def n_blocks(self) -> int:
+        return int(self.counts[C_BLOCKS])
+
+    def free(self) -> int:
+        """How many nodes (and blocks) can still be made."""
+        return self.capacity - max(self.n_nodes, self.n_blocks)
+
+    @property
+    def nbytes(self) -> int:
+        return sum(
+            a.nbytes
+            for a in (
+                self.keys, self.node_visits, self.prior, self.arm_visits, self.arm_value,
+                self.arm_block, self.block_visits, self.block_value, self.index,
+            )
+        )  # fmt: skip
+
+    def grow(self, capacity: int) -> None:
+        """Make room for `capacity` nodes and blocks, keeping what is stored (rehashed)."""
+        from .joint_search import rebuild_index  # the compiled half of this module
+
+        if capacity <= self.capacity:
+            return
+        old = self.__dict__.copy()
+        used_nodes, used_blocks = self.n_nodes, self.n_blocks
+        self._allocate(capacity)
+        for name in ("keys", "node_visits", "prior", "arm_visits", "arm_value", "arm_block"):
+            getattr(self, name)[:used_nodes] = old[name][:used_nodes]
+        for name in ("block_visits", "block_value"):
+            getattr(self, name)[:used_blocks] = old[name][:used_blocks]
+        self.counts[:] = old["counts"]
+        rebuild_index(self.keys, self.index, used_nodes)
