@@ -1,4 +1,4 @@
-"""One trial: a model, an allocator and an arrival source, run for a horizon.
+"""One trial: a model, an allocator and an arrival process, run for a horizon.
 
 Randomness: `seed` is split (numpy SeedSequence) into three independent streams:
 arrivals, the step outcomes (four uniforms a step whatever the actions), and the
@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .conveyor import ConveyorModel, ConveyorState, StepInfo, kernel, make_arrivals
-from .conveyor.arrivals import ArrivalSource
+from .conveyor.arrivals import ArrivalProcess
 
 
 @dataclass(frozen=True)
@@ -74,14 +74,19 @@ def trial_streams(seed: int | None) -> tuple[np.random.Generator, np.random.Gene
 def run_episode(
     model: ConveyorModel,
     allocator,
-    arrivals: ArrivalSource | str = "bernoulli",
+    arrivals: ArrivalProcess | str = "bernoulli",
     seed: int | None = None,
     horizon: int | None = None,
     *,
     trace: bool = False,
     start: ConveyorState | None = None,
+    trial: int = 0,
 ) -> TrialRecord:
-    """Run one trial of `horizon` steps (default: the config's) and return its record."""
+    """Run one trial of `horizon` steps (default: the config's) and return its record.
+
+    `trial` is the trial's index, which only a recorded stream uses (trial i runs on
+    stream i mod k); the seed alone decides every random draw.
+    """
     horizon = model.config.horizon if horizon is None else horizon
     if not isinstance(horizon, int) or isinstance(horizon, bool) or horizon < 1:
         raise ValueError(f"horizon: got {horizon!r}; allowed: an integer >= 1")
@@ -89,7 +94,7 @@ def run_episode(
         raise TypeError(f"allocator: {allocator!r} has no act(state) method")
     source = make_arrivals(arrivals, model.config.p_arrival)
     arrivals_rng, outcomes_rng, allocator_seed = trial_streams(seed)
-    arrival_bits = source.draw(horizon, arrivals_rng)
+    arrival_bits = source.draw(horizon, arrivals_rng, trial=trial)
     if callable(getattr(allocator, "reset", None)):
         allocator.reset(allocator_seed)
 

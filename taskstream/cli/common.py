@@ -40,6 +40,8 @@ def add_scenario_flags(parser: argparse.ArgumentParser) -> None:
     for f in dataclasses.fields(ConveyorConfig):
         if f.name in RULES:
             kind, metavar = _choice_parser(f.name), "|".join(RULES[f.name])
+        elif f.name == "planner_arrivals":
+            kind, metavar = _option_parser(None), "P|JSON"
         else:
             kind = _number_parser(int if f.type in ("int", int) else float)
             metavar = f.type.upper() if isinstance(f.type, str) else "X"
@@ -55,7 +57,8 @@ def add_scenario_flags(parser: argparse.ArgumentParser) -> None:
         "--arrivals",
         default="paper",
         help="'paper' (the paper's text's fixed sequence), 'boxpusher' (the paper's code's), "
-        "'bernoulli' (p-arrival each step), or a 0/1 string such as 1101... (default paper)",
+        "'bernoulli' (p-arrival each step), a 0/1 string such as 1101..., or a process as JSON "
+        'such as \'{"process": "bursty", ...}\' (docs/scenario.md; default paper)',
     )
 
 

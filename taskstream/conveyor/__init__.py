@@ -4,9 +4,15 @@ from .actions import action_index, action_name, action_names
 from .arrivals import (
     BOXPUSHER_SEQUENCE,
     PAPER_SEQUENCE,
+    ArrivalProcess,
     BernoulliArrivals,
+    BurstyArrivals,
     FixedArrivals,
+    RecordedArrivals,
+    ScheduleArrivals,
+    arrivals_text,
     make_arrivals,
+    make_planner_arrivals,
 )
 from .config import ConveyorConfig
 from .model import ConveyorModel, StepInfo
@@ -16,17 +22,23 @@ from .state import ConveyorState, HumanState, RobotState
 __all__ = [
     "BOXPUSHER_SEQUENCE",
     "PAPER_SEQUENCE",
+    "ArrivalProcess",
     "BernoulliArrivals",
+    "BurstyArrivals",
     "ConveyorConfig",
     "ConveyorModel",
     "ConveyorState",
     "FixedArrivals",
     "HumanState",
+    "RecordedArrivals",
     "RobotState",
+    "ScheduleArrivals",
     "StepInfo",
     "action_index",
     "action_name",
     "action_names",
+    "arrivals_text",
     "make_arrivals",
+    "make_planner_arrivals",
     "render",
 ]

@@ -10,9 +10,11 @@ selects the authors' choices at once.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
+
+from .arrivals import make_planner_arrivals
 
 #: The belt is held as the bits of one int64, so it can be at most this long.
 MAX_BELT_LENGTH = 62
@@ -37,7 +39,12 @@ P_TIREDNESS_COUNT = 14
 P_HUMAN_FAILURES = 15
 P_ROBOT_INVALID = 16
 P_COLLISION_TO = 17
-N_PARAMS = 18
+# The planner's arrival schedule: 0 = Bernoulli(P_ARRIVAL) every step; L > 0 = the
+# probability of step t is p[P_ARRIVAL_TABLE + min(t, L) - 1], the last entry holding.
+P_ARRIVAL_STEPS = 18
+N_PARAMS = 19
+#: Where the planner's per-step table starts (the vector is N_PARAMS + L long).
+P_ARRIVAL_TABLE = N_PARAMS
 
 #: The choices of each rule field, the default (docs/scenario.md's) first, then the authors' code's.
 RULES: dict[str, tuple[str, ...]] = {
@@ -143,6 +150,11 @@ class ConveyorConfig:
     collision_to: str = _setting(
         "robot_home", "Where a collision sends the robot: 'robot_home' or 'rest'."
     )
+    planner_arrivals: object = _setting(
+        None,
+        "The arrival model planners believe: None for Bernoulli(p_arrival), a probability, or "
+        "a bernoulli or schedule process (docs/scenario.md, Arrival processes).",
+    )
 
     def __post_init__(self) -> None:
         _check_int("n", self.n, 1, MAX_BELT_LENGTH)
@@ -162,6 +174,8 @@ class ConveyorConfig:
         _check_real("robot_accuracy", self.robot_accuracy, 0.0, 1.0)
         _check_real("step_cost", self.step_cost, None, None)
         _check_real("delivery_reward", self.delivery_reward, None, None)
+        planner = make_planner_arrivals(self.planner_arrivals, self.p_arrival, self.horizon)
+        object.__setattr__(self, "planner_arrivals", planner)
         for name, choices in RULES.items():
             value = getattr(self, name)
             if value not in choices:
@@ -238,14 +252,32 @@ class ConveyorConfig:
         return cls(**data)
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """Every field, plain values only; `planner_arrivals` as its table, and left out
+        when it is the default (so a default configuration's JSON is as it always was)."""
+        data = {f.name: getattr(self, f.name) for f in fields(self)}
+        planner = data.pop("planner_arrivals")
+        if planner is not None:
+            data["planner_arrivals"] = planner.to_spec()
+        return data
+
+    def planner_probabilities(self) -> np.ndarray:
+        """The arrival probability a planner believes for each step, step 1 first, the last
+        entry holding after the end: [p_arrival] by default, one entry for any Bernoulli."""
+        if self.planner_arrivals is None:
+            return np.array([self.p_arrival], dtype=np.float64)
+        return self.planner_arrivals.planner_probabilities(self.horizon)
 
     def params(self) -> np.ndarray:
-        """The float64 parameter vector, shape [N_PARAMS], that the kernel reads."""
-        p = np.empty(N_PARAMS, dtype=np.float64)
+        """The float64 parameter vector that the kernel reads: shape [N_PARAMS + L], L the
+        length of the planner's per-step arrival table (0 unless it is a schedule)."""
+        probs = self.planner_probabilities()
+        table = probs if len(probs) > 1 else probs[:0]
+        p = np.empty(N_PARAMS + len(table), dtype=np.float64)
         p[P_N] = self.n
         p[P_LR_BIAS] = self.lr_bias
-        p[P_ARRIVAL] = self.p_arrival
+        p[P_ARRIVAL] = probs[0]
+        p[P_ARRIVAL_STEPS] = len(table)
+        p[P_ARRIVAL_TABLE:] = table
         p[P_MAX_TIREDNESS] = self.max_tiredness
         p[P_FATIGUE_RATE] = self.fatigue_rate
         p[P_REST_RECOVERY] = self.rest_recovery

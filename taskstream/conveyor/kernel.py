@@ -22,6 +22,8 @@ from numba import njit
 
 from .config import (
     P_ARRIVAL,
+    P_ARRIVAL_STEPS,
+    P_ARRIVAL_TABLE,
     P_COLLISION_TO,
     P_DELIVERY_REWARD,
     P_FAILURE_DIVISOR,
@@ -67,7 +69,7 @@ EV_BOX_LOST = 64
 EV_ARRIVAL = 128
 EV_HUMAN_RESTED = 256
 
-#: `arrival` argument meaning "draw it as Bernoulli(p_arrival)".
+#: `arrival` argument meaning "draw it from the planner's model" (`planner_arrival_p`).
 ARRIVAL_RANDOM = -1
 
 
@@ -195,6 +197,16 @@ def tiredness_after(since_rest_before, p):
     if p[P_TIREDNESS_VALUES] == 0:
         return value  # the paper's text: real
     return float(round(value))  # the paper's code: Python's round, to the nearest integer
+
+
+@njit(cache=True, inline="always")
+def planner_arrival_p(s, p):
+    """P(a box arrives in the step taken from `s`) under the planner's model: p_arrival,
+    or the schedule's entry for step t = s[TIME_STEP] + 1 (its last entry past its end)."""
+    steps = np.int64(p[P_ARRIVAL_STEPS])
+    if steps == 0:
+        return p[P_ARRIVAL]
+    return p[P_ARRIVAL_TABLE + min(s[TIME_STEP], steps - 1)]
 
 
 @njit(cache=True, inline="always")
@@ -369,7 +381,7 @@ def sample_outcome_step(
     if robot_action < n:
         r_dest = _pick_cell(u_robot, robot_action, p, False)
     if arrival == ARRIVAL_RANDOM:
-        arrival = 1 if u_arrival < p[P_ARRIVAL] else 0
+        arrival = 1 if u_arrival < planner_arrival_p(s, p) else 0
     return apply_outcome(s, out, robot_action, human_action, failed, h_dest, r_dest, arrival, p)
 
 
@@ -445,10 +457,12 @@ def robot_outcomes(robot_action, p, out_dest, out_probs):
 
 
 @njit(cache=True)
-def arrival_prob(arrived, arrival, p):
-    """P(a box arrives (1) or not (0)) under the `arrival` argument: ARRIVAL_RANDOM or 0/1."""
+def arrival_prob(s, arrived, arrival, p):
+    """P(a box arrives (1) or not (0)) in the step from `s` under the `arrival` argument:
+    ARRIVAL_RANDOM (the planner's model) or 0/1."""
     if arrival == ARRIVAL_RANDOM:
-        return p[P_ARRIVAL] if arrived == 1 else 1.0 - p[P_ARRIVAL]
+        p_box = planner_arrival_p(s, p)
+        return p_box if arrived == 1 else 1.0 - p_box
     return 1.0 if arrived == arrival else 0.0
 
 
@@ -475,7 +489,7 @@ def enumerate_transitions(
     for i in range(n_human):
         for j in range(n_robot):
             for arrived in range(2):
-                p_a = arrival_prob(arrived, arrival, p)
+                p_a = arrival_prob(s, arrived, arrival, p)
                 if p_a <= 0.0:
                     continue
                 prob = h_prob[i] * r_prob[j] * p_a

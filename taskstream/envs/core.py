@@ -20,7 +20,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..conveyor import ConveyorConfig, ConveyorModel, ConveyorState, StepInfo, kernel
-from ..conveyor.arrivals import FixedArrivals, make_arrivals
+from ..conveyor.arrivals import make_arrivals
 from ..conveyor.layout import (
     BELT,
     HUMAN_HAS_BOX,
@@ -185,8 +185,7 @@ class EpisodeCore:
         self.n = config.n
         self.horizon = config.horizon
         self.source = make_arrivals(arrivals, config.p_arrival)
-        if isinstance(self.source, FixedArrivals):
-            self.source.draw(self.horizon)  # a sequence shorter than the horizon: ValueError
+        self.source.check_horizon(self.horizon)  # a stream shorter than the horizon: ValueError
         self.params = self.model.params
         self.row = self.model.encode(self.model.initial_state())
         self._next = np.empty_like(self.row)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from ..allocators.base import Allocator
 from ..conveyor import ConveyorModel, ConveyorState, make_arrivals
 from ..conveyor.arrivals import FixedArrivals
-from .solve import MAX_SOLVE_BYTES, cached_solve, check_size, default_sequence
+from .solve import MAX_SOLVE_BYTES, cached_solve, check_size, default_sequence, world_config
 
 
 class OptimalAllocator(Allocator):
@@ -34,13 +34,14 @@ class OptimalAllocator(Allocator):
         if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
             raise ValueError(f"max_bytes: got {limit!r}; allowed: an integer >= 1")
         source = make_arrivals(arrivals, model.config.p_arrival)
+        config = world_config(model.config, source)
         self.clairvoyant = isinstance(source, FixedArrivals)
         if self.clairvoyant:
-            sequence = tuple(int(b) for b in source.draw(model.config.horizon))
+            sequence = tuple(int(b) for b in source.draw(config.horizon))
         else:
-            sequence = default_sequence(model.config)
-        check_size(model.config, limit, sequence=sequence is not None)
-        self.solution = cached_solve(model.config, sequence)
+            sequence = default_sequence(config)
+        check_size(config, limit, sequence=sequence is not None)
+        self.solution = cached_solve(config, sequence)
         self.arrivals = source.describe()
         super().__init__(model, seed)
 

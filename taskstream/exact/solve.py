@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numba
@@ -21,7 +21,7 @@ import numpy as np
 
 from ..allocators.rules import RULE_PRESETS, SPEC_GREEDY, SPEC_HEURISTIC, RuleSettings
 from ..conveyor import ConveyorConfig, ConveyorState, make_arrivals
-from ..conveyor.arrivals import PAPER_SEQUENCE, FixedArrivals
+from ..conveyor.arrivals import PAPER_SEQUENCE, BernoulliArrivals, FixedArrivals
 from ..conveyor.state import encode
 from . import _dp
 from .space import StateSpace, build_space, state_index, table_size
@@ -298,6 +298,7 @@ def exact_values(
     sequence; `optimality_gap` subtracts).
     """
     source = make_arrivals(arrivals, config.p_arrival)
+    config = world_config(config, source)
     fixed = isinstance(source, FixedArrivals)
     if fixed:
         sequence = tuple(int(b) for b in source.draw(config.horizon))
@@ -348,6 +349,20 @@ def exact_values(
         "reachable_states": solution.reachable_states,
         "seconds": solution.seconds,
     }
+
+
+def world_config(config: ConveyorConfig, source) -> ConveyorConfig:
+    """The configuration the exact solve models: the trial's own arrivals, so a Bernoulli
+    process's p and no `planner_arrivals` (the optimum knows the world; what a planner
+    believes does not enter it). Processes other than Bernoulli and fixed are refused."""
+    if isinstance(source, BernoulliArrivals):
+        return replace(config, p_arrival=source.p, planner_arrivals=None)
+    if isinstance(source, FixedArrivals):
+        return replace(config, planner_arrivals=None)
+    raise ValueError(
+        f"arrivals: got {source.describe()}; allowed: for the exact solve, bernoulli or a fixed "
+        "sequence (the other arrival processes are not solved exactly yet)"
+    )
 
 
 def optimality_gap(values: dict, total_reward: float) -> float:

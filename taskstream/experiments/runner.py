@@ -96,7 +96,7 @@ def run_trial(task: TrialTask) -> dict:
     tic = time.perf_counter()
     model = ConveyorModel(task.config)
     allocator = make_allocator(task.allocator_name, model, seed=task.seed, **dict(task.options))
-    record = run_episode(model, allocator, task.arrivals, seed=task.seed)
+    record = run_episode(model, allocator, task.arrivals, seed=task.seed, trial=task.trial)
     wall = time.perf_counter() - tic
     return {
         "experiment": task.experiment,

@@ -28,6 +28,7 @@ def replay_row(row: dict) -> tuple[Trial, bool]:
         name=row["allocator_name"],
         options=options,
         label=f"{row['allocator']}, trial {row['trial']}",
+        trial=row["trial"],
     )
     trial.header["experiment"] = {
         "experiment": row["experiment"],

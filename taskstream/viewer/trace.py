@@ -113,10 +113,12 @@ def record_trial(
     options: dict | None = None,
     preset: str | None = None,
     label: str | None = None,
+    trial: int = 0,
 ) -> tuple[Trial, TrialRecord]:
-    """Run one trial with its trace and root statistics; the Trial and the record."""
+    """Run one trial with its trace and root statistics; the Trial and the record.
+    `trial` is the trial's index (a recorded stream's trial i runs on stream i mod k)."""
     recorder = RootRecorder(allocator)
-    record = run_episode(model, recorder, arrivals, seed=seed, trace=True)
+    record = run_episode(model, recorder, arrivals, seed=seed, trace=True, trial=trial)
     trial = trial_from_record(
         model,
         record,

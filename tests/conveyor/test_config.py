@@ -140,6 +140,7 @@ def test_params_vector_carries_every_field_but_horizon_and_start():
         m.P_HUMAN_FAILURES: 1,
         m.P_ROBOT_INVALID: 1,
         m.P_COLLISION_TO: 1,
+        m.P_ARRIVAL_STEPS: 0,  # no planner schedule: Bernoulli(p_arrival) every step
     }
     assert len(expected) == config_module.N_PARAMS
     for slot, value in expected.items():
