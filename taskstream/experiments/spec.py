@@ -17,10 +17,14 @@
     [[scenario]]
     name = "n5"             # unique; keys the trials' seeds
     preset = "boxpusher"    # optional: ConveyorConfig.preset(name, **the other fields)
-    arrivals = "paper"      # "paper", "boxpusher", "bernoulli" or a 0/1 string
+    arrivals = "paper"      # "paper", "boxpusher", "bernoulli", a 0/1 string or list, a
+                            # float, or a process table {process = "bursty", ...}
+    planner_arrivals = 0.6  # optional: what planners believe (a ConveyorConfig field)
     allocators = ["..."]    # optional: labels to run here (default: every allocator)
     exact = true            # optional: also the optimum and exact values (small n only)
     n = 5                   # any other key is a ConveyorConfig field
+    lr_bias = [0, 2, 4]     # a list where one value belongs: a sweep (sweeps.py)
+    sweep = { arrivals = ["paper", "bernoulli"] }   # any sweepable key, lists included
 
 Everything is checked at load, allocators and scenarios by building them, and a
 mistake is one line naming the file, the line, the key and what is allowed.
@@ -36,9 +40,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..allocators import allocator_presets, make_allocator
-from ..conveyor import ConveyorConfig, ConveyorModel, FixedArrivals, make_arrivals
+from ..conveyor import ConveyorConfig, ConveyorModel, arrivals_text, make_arrivals
 from ..conveyor.config import PRESETS as SCENARIO_PRESETS
 from .reference import PAPER_ALLOCATORS, PUBLISHED_ALLOCATORS, published_lengths
+from .sweeps import NEVER_SWEPT, SweepError, Variant, expand
 
 EXPERIMENT_KEYS = ("name", "seed", "trials", "description")
 ALLOCATOR_KEYS = ("label", "name", "preset", "options", "paper", "published", "trials")
@@ -93,7 +98,8 @@ class ScenarioSpec:
     name: str
     config: ConveyorConfig
     arrivals: str
-    """"paper", "boxpusher", "bernoulli" or a 0/1 string."""
+    """The trial's arrival process as text: "paper", "boxpusher", "bernoulli", a 0/1
+    string, or a process's table as JSON (`conveyor.arrivals_text`)."""
     allocators: tuple[str, ...]
     """Labels of the allocators run in this scenario, in the file's order."""
     exact: bool = False
@@ -103,6 +109,8 @@ class ScenarioSpec:
     exact_rules: tuple[str, ...] = ()
     """With `exact`: the variants of greedy and heuristic (EXACT_RULES) whose exact
     values are computed, those of the allocators run here (see `exact_rules_of`)."""
+    sweep: tuple[tuple[str, object], ...] = ()
+    """(key, value) of each swept key when the scenario is one of a sweep's (sweeps.py)."""
 
     def config_json(self) -> str:
         return json.dumps(self.config.to_dict(), sort_keys=True)
@@ -146,24 +154,33 @@ def load(path: str | Path, *, build: bool = True) -> ExperimentSpec:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise ExperimentFileError(f"{path}: cannot read ({err.strerror})") from None
-    return parse(text, source=str(path), build=build)
+    return parse(text, source=str(path), build=build, base_dir=path.resolve().parent)
 
 
-def parse(text: str, *, source: str = "<experiment>", build: bool = True) -> ExperimentSpec:
-    """Parse an experiment file's text (see the module docstring for the format)."""
+def parse(
+    text: str,
+    *,
+    source: str = "<experiment>",
+    build: bool = True,
+    base_dir: str | Path | None = None,
+) -> ExperimentSpec:
+    """Parse an experiment file's text (see the module docstring for the format);
+    `base_dir` is where recorded arrival files' relative paths start (default: here)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ExperimentFileError(f"{source}: not valid TOML: {err}") from None
-    return _Checker(text, source).experiment(data, build)
+    base = Path(base_dir) if base_dir is not None else None
+    return _Checker(text, source, base).experiment(data, build)
 
 
 class _Checker:
     """Turns the parsed TOML into specs, naming key and line in every error."""
 
-    def __init__(self, text: str, source: str) -> None:
+    def __init__(self, text: str, source: str, base_dir: Path | None = None) -> None:
         self.source = source
         self.lines = key_lines(text)
+        self.base_dir = base_dir
 
     def fail(self, path: tuple, message: str):
         line = self.line_of(path)
@@ -284,45 +301,67 @@ class _Checker:
 
     def scenarios(self, tables: list[dict], allocators) -> tuple[ScenarioSpec, ...]:
         labels = [a.label for a in allocators]
-        allowed = SCENARIO_KEYS + ConveyorConfig.field_names()
-        specs = []
+        allowed = SCENARIO_KEYS + ConveyorConfig.field_names() + ("sweep",)
+        sweepable = tuple(k for k in allowed if k not in NEVER_SWEPT)
+        specs: list[ScenarioSpec] = []
         for i, table in enumerate(tables):
             path = ("scenario", i)
             self.unknown_keys(table, path, allowed)
-            name = self.string(table, path, "name", pattern=_NAME_PATTERN)
-            if any(s.name == name for s in specs):
-                self.fail(path + ("name",), f"{name!r} is used twice; allowed: a unique name")
-            fields = {k: v for k, v in table.items() if k not in SCENARIO_KEYS}
-            preset = self.choice(table, path, "preset", SCENARIO_PRESETS)
+            base = self.string(table, path, "name", pattern=_NAME_PATTERN)
             try:
-                config = ConveyorConfig.preset(preset or "spec", **fields)
-            except ValueError as err:
-                key, _, reason = str(err).partition(": ")
-                self.fail(path + ((key,) if key in fields else ()), reason if reason else str(err))
-            arrivals = self.arrivals(table.get("arrivals", "bernoulli"), config, path)
-            chosen = table.get("allocators", labels)
-            if not isinstance(chosen, list) or not chosen:
-                self.fail(path + ("allocators",), "allowed: a non-empty list of allocator labels")
-            for label in chosen:
-                if label not in labels:
-                    self.fail(
-                        path + ("allocators",),
-                        f"unknown allocator label {label!r}; allowed: "
-                        + ", ".join(repr(x) for x in labels),
-                    )
-            ordered = tuple(x for x in labels if x in chosen)
-            members = [a for a in allocators if a.label in ordered]
-            for allocator in members:
-                self.published_fits(allocator, allocators.index(allocator), name, config.n)
-            exact = table.get("exact", False)
-            if not isinstance(exact, bool):
-                self.fail(path + ("exact",), f"got {exact!r}; allowed: true or false")
-            rules: tuple[str, ...] = ()
-            if exact:
-                self.exact_fits(config, path)
-                rules = exact_rules_of(members, preset)
-            specs.append(ScenarioSpec(name, config, arrivals, ordered, exact, preset, rules))
+                variants = expand(table, sweepable)
+            except SweepError as err:
+                self.fail(path + err.keys, err.message)
+            for variant in variants:
+                name = variant.name(base)
+                if any(s.name == name for s in specs):
+                    self.fail(path + ("name",), f"{name!r} is used twice; allowed: a unique name")
+                specs.append(self.scenario(variant, name, path, labels, allocators))
         return tuple(specs)
+
+    def scenario(self, variant: Variant, name: str, path: tuple, labels, allocators):
+        """One scenario of a [[scenario]] table (one of its sweep's, if it has one)."""
+        table = variant.table
+        swept = f" (in {name!r})" if variant.coordinates else ""
+
+        def fail(key: str | None, message: str):
+            self.fail(path + (variant.key_path(key) if key else ()), message + swept)
+
+        fields = {k: v for k, v in table.items() if k not in SCENARIO_KEYS}
+        preset = table.get("preset")
+        if preset is not None and preset not in SCENARIO_PRESETS:
+            fail("preset", f"got {preset!r}; allowed: {', '.join(SCENARIO_PRESETS)}")
+        try:
+            config = ConveyorConfig.preset(preset or "spec", **fields)
+        except ValueError as err:
+            key, _, reason = str(err).partition(": ")
+            key = key.split(".")[0]
+            fail(key if key in fields else None, reason if reason else str(err))
+        arrivals = self.arrivals(table.get("arrivals", "bernoulli"), config, fail)
+        chosen = table.get("allocators", labels)
+        if not isinstance(chosen, list) or not chosen:
+            fail("allocators", "allowed: a non-empty list of allocator labels")
+        for label in chosen:
+            if label not in labels:
+                fail(
+                    "allocators",
+                    f"unknown allocator label {label!r}; allowed: "
+                    + ", ".join(repr(x) for x in labels),
+                )
+        ordered = tuple(x for x in labels if x in chosen)
+        members = [a for a in allocators if a.label in ordered]
+        for allocator in members:
+            self.published_fits(allocator, allocators.index(allocator), name, config.n)
+        exact = table.get("exact", False)
+        if not isinstance(exact, bool):
+            fail("exact", f"got {exact!r}; allowed: true or false")
+        rules: tuple[str, ...] = ()
+        if exact:
+            self.exact_fits(config, arrivals, lambda message: fail("exact", message))
+            rules = exact_rules_of(members, preset)
+        return ScenarioSpec(
+            name, config, arrivals, ordered, exact, preset, rules, variant.coordinates
+        )
 
     def published_fits(self, allocator: AllocatorSpec, index: int, scenario: str, n: int):
         if allocator.published is None:
@@ -336,28 +375,24 @@ class _Checker:
                 "scenarios of those lengths",
             )
 
-    def exact_fits(self, config: ConveyorConfig, path: tuple) -> None:
+    def exact_fits(self, config: ConveyorConfig, arrivals: str, fail) -> None:
         from ..exact import check_size
+        from ..exact.solve import world_config
 
         try:
             check_size(config)
+            world_config(config, make_arrivals(arrivals, config.p_arrival))
         except ValueError as err:
-            self.fail(path + ("exact",), f"the exact solution does not fit: {err}")
+            fail(f"the exact solution does not fit: {err}")
 
-    def arrivals(self, value, config: ConveyorConfig, path: tuple) -> str:
-        if isinstance(value, list) and all(isinstance(b, int) for b in value):
-            value = "".join(str(b) for b in value)
+    def arrivals(self, value, config: ConveyorConfig, fail) -> str:
+        """The scenario's arrivals as the text every trial stores (`arrivals_text`)."""
         try:
-            source = make_arrivals(value, config.p_arrival)
+            text = arrivals_text(value, config.p_arrival, base_dir=self.base_dir)
+            make_arrivals(text, config.p_arrival).check_horizon(config.horizon)
         except ValueError as err:
-            self.fail(path + ("arrivals",), str(err).partition(": ")[2])
-        if isinstance(source, FixedArrivals) and len(source.bits) < config.horizon:
-            self.fail(
-                path + ("arrivals",),
-                f"the sequence has {len(source.bits)} steps but horizon is {config.horizon}; "
-                "allowed: a sequence at least as long as the horizon",
-            )
-        return value
+            fail("arrivals", _reason(str(err)))
+        return text
 
     def build_all(self, spec: ExperimentSpec) -> None:
         """Build every allocator in every scenario it runs in, so bad options fail now."""
@@ -391,6 +426,17 @@ class _Checker:
         if key in options:
             return path + ("options", key)
         return path + ("name",)
+
+
+def _reason(message: str) -> str:
+    """An arrival process's error without its leading field ("arrivals.p: got ..." keeps
+    the sub-field: "p: got ...")."""
+    key, _, reason = message.partition(": ")
+    if key == "arrivals":
+        return reason
+    if key.startswith("arrivals."):
+        return f"{key.removeprefix('arrivals.')}: {reason}"
+    return message
 
 
 def exact_rules_of(allocators, scenario_preset: str | None = None) -> tuple[str, ...]:

@@ -107,7 +107,7 @@ MISTAKES = [
     (
         ('arrivals = "paper"', 'arrivals = "1101"'),
         '"1101"',
-        "scenario[0].arrivals: the sequence has 4 steps but horizon is 5",
+        "scenario[0].arrivals: the fixed sequence has 4 steps but the horizon is 5",
     ),
     (
         ('arrivals = "paper"', 'arrivals = "sometimes"'),
