@@ -10,9 +10,11 @@ the next decision starts from what this one learnt. The compiled loop is
 
 from __future__ import annotations
 
+import inspect
 import math
 import time
-from dataclasses import dataclass
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -60,6 +62,8 @@ class JointConfig:
     max_visits: int = 4
     selection: str = "puct"
     discount: float = 1.0
+    common: bool = False
+    workers: int = 1
 
     def __post_init__(self) -> None:
         if self.iterations is None and self.time_limit is None:
@@ -90,6 +94,8 @@ class JointConfig:
             raise ValueError(f"rollout_depth: got {self.rollout_depth!r}; allowed: an integer >= 0")
         if not _is_real(self.rest_threshold):
             raise ValueError(f"rest_threshold: got {self.rest_threshold!r}; allowed: a number")
+        if not (_is_int(self.workers) and 1 <= self.workers <= 64):
+            raise ValueError(f"workers: got {self.workers!r}; allowed: an integer from 1 to 64")
         if not isinstance(self.reuse, (bool, np.bool_)):
             raise ValueError(f"reuse: got {self.reuse!r}; allowed: true or false")
         if not (_is_real(self.max_memory_mb) and 1 <= self.max_memory_mb < math.inf):
@@ -123,6 +129,7 @@ class JointConfig:
         opts[js.J_MAX_VISITS] = self.max_visits
         opts[js.J_SELECTION] = SELECTIONS[self.selection]
         opts[js.J_DISCOUNT] = self.discount
+        opts[js.J_COMMON] = self.common
         return opts
 
 
@@ -140,14 +147,98 @@ class JointStats:
     joint actions, most visited first."""
 
 
+class _Worker:
+    """One search: its table, its generator and its hash salt. Several workers search the
+    same root at once on their own tables (root parallelism), each in its own thread:
+    the compiled loop releases the GIL."""
+
+    def __init__(self, allocator: JointAllocator, seed: np.random.SeedSequence) -> None:
+        self.owner = allocator
+        self.rng = np.random.default_rng(seed)
+        self.salt = int(self.rng.integers(0, 2**62))
+        """Seeds the hashed outcomes and scenarios (`outcomes`, `common`)."""
+        capacity = 4 * (allocator.settings.iterations or 4096)
+        self.table = JointTable(allocator.model.n_actions, min(capacity, allocator.max_nodes))
+        self.root = 0
+        self.done = 0
+
+    def prepare(self, row: np.ndarray) -> int:
+        """Find (or make) the root of `row`; return the visits it already had."""
+        t = self.table
+        full = t.capacity >= self.owner.max_nodes and t.free() < t.capacity // 4
+        if not self.owner.settings.reuse or full:
+            t.clear()
+        self.make_room(1)
+        self.root = int(
+            js.root_node(
+                t.keys, t.index, t.counts, t.node_visits, t.prior, t.arm_visits, t.arm_value,
+                t.arm_block, row, self.owner.model.params, self.owner.rule, self.rng,
+            )
+        )  # fmt: skip
+        self.done = 0
+        return int(t.node_visits[self.root])
+
+    def make_room(self, iterations: int) -> None:
+        """Grow the table so that `iterations` more fit, up to the memory limit."""
+        t = self.table
+        limit = self.owner.max_nodes
+        need = max(t.n_nodes, t.n_blocks) + 2 * iterations + 64
+        if need > t.capacity and t.capacity < limit:
+            t.grow(min(limit, max(need, 2 * t.capacity)))
+
+    def run(self, iterations: int) -> None:
+        t = self.table
+        owner = self.owner
+        self.make_room(iterations)
+        js.run_iterations(
+            t.keys, t.index, t.counts, t.node_visits, t.prior, t.arm_visits, t.arm_value,
+            t.arm_block, t.block_visits, t.block_value, self.root, owner.model.params,
+            iterations, owner.opts, owner.rule, owner.tail, self.salt, self.rng,
+        )  # fmt: skip
+        self.done += iterations
+
+    def run_until(self, deadline: float) -> None:
+        """Iterate in chunks of about CHUNK_SECONDS until `deadline` (perf_counter)."""
+        chunk = 16
+        while True:
+            tic = time.perf_counter()
+            self.run(chunk)
+            now = time.perf_counter()
+            left = deadline - now
+            if left <= 0:
+                return
+            rate = chunk / max(now - tic, 1e-9)
+            chunk = int(max(4, min(rate * left, rate * CHUNK_SECONDS)))
+
+    def root_arms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The root's human arms (visits, value sums) and, per human arm, its robot arms
+        [A, A] (zero where the human arm was never tried)."""
+        t = self.table
+        a = t.arms
+        blocks = t.arm_block[self.root]
+        robot_visits = np.zeros((a, a), dtype=np.int64)
+        robot_value = np.zeros((a, a), dtype=np.float64)
+        tried = blocks >= 0
+        robot_visits[tried] = t.block_visits[blocks[tried]]
+        robot_value[tried] = t.block_value[blocks[tried]]
+        return t.arm_visits[self.root], t.arm_value[self.root], robot_visits, robot_value
+
+
+def _most_visited(visits: np.ndarray, values: np.ndarray) -> int:
+    """The arm with the most visits, ties to the higher mean, then the lower index."""
+    means = np.where(visits > 0, values / np.maximum(visits, 1), -np.inf)
+    order = np.lexsort((-means, -visits))
+    return int(order[0])
+
+
 class JointAllocator(Allocator):
     """Two-level PUCT search over the human's and then the robot's action, with a
     transposition table kept across decisions (docs/joint.md)."""
 
     name = "joint"
     OPTION_HELP = {
-        "iterations": "budget per decision in iterations (reproducible); 2000 when neither "
-        "budget is given",
+        "iterations": "budget per decision in iterations per worker (reproducible); 2000 "
+        "when neither budget is given",
         "time_limit": "budget per decision in seconds (instead of iterations)",
         "exploration": "PUCT's constant c, on values normalised to [0, 1] per choice",
         "prior_weight": "share of the prior on Algorithm 1's action (the rest spread evenly)",
@@ -158,66 +249,43 @@ class JointAllocator(Allocator):
         "arms": "actions searched: 'useful' (the action masks), 'legal' or 'all'",
         "rest_threshold": "the prior's and rollouts' human rests at this tiredness",
         "reuse": "keep the table across decisions (the next root is usually in it)",
-        "max_memory_mb": "the table's memory limit; full, it stops growing, never fails",
+        "max_memory_mb": "each worker's table memory limit; full, it stops growing, never fails",
+        "outcomes": "> 0: an action tried N times has ceil(outcomes (N+1)^outcome_power) "
+        "distinct outcomes (progressive widening of chance); 0: every sample is new",
+        "outcome_power": "exponent of that widening",
+        "backup": "'mean' (returns averaged) or 'max' (a node passes up its best action's mean)",
+        "max_visits": "a max backup counts an action once tried this often",
+        "selection": "'puct' (prior times sqrt(N) / (1 + n)) or 'ucb' (UCB1 plus prior bias)",
+        "discount": "of rewards in the tree and rollouts; 1 is the trial's own total, less "
+        "trusts the rollouts' far future less",
+        "common": "common random numbers: the k-th try of every root action meets the same "
+        "arrivals and luck, so actions are compared on equal terms",
+        "workers": "searches of the same root at once, in threads, merged by visits (root "
+        "parallelism); the time budget is the same",
     }
 
-    def __init__(
-        self,
-        model: ConveyorModel,
-        seed: int | None = None,
-        *,
-        iterations: int | None = None,
-        time_limit: float | None = None,
-        exploration: float = 1.0,
-        prior_weight: float = 0.5,
-        fpu: float = 0.5,
-        min_range: float = 1.0,
-        rollout: str = "heuristic",
-        rollout_depth: int = 1000,
-        arms: str = "useful",
-        rest_threshold: float = 3.0,
-        reuse: bool = True,
-        max_memory_mb: float = 512.0,
-        outcomes: float = 0.0,
-        outcome_power: float = 0.5,
-        backup: str = "mean",
-        max_visits: int = 4,
-        selection: str = "puct",
-        discount: float = 1.0,
-    ) -> None:
-        if iterations is None and time_limit is None:
-            iterations = 2000
-        self.settings = JointConfig(
-            iterations=iterations,
-            time_limit=time_limit,
-            exploration=exploration,
-            prior_weight=prior_weight,
-            fpu=fpu,
-            min_range=min_range,
-            rollout=rollout,
-            rollout_depth=rollout_depth,
-            arms=arms,
-            rest_threshold=rest_threshold,
-            reuse=reuse,
-            max_memory_mb=max_memory_mb,
-            outcomes=outcomes,
-            outcome_power=outcome_power,
-            backup=backup,
-            max_visits=max_visits,
-            selection=selection,
-            discount=discount,
-        )
+    def __init__(self, model: ConveyorModel, seed: int | None = None, **options) -> None:
+        unknown = sorted(set(options) - set(_OPTIONS))
+        if unknown:
+            raise ValueError(
+                f"joint: unknown option(s) {', '.join(unknown)}; allowed: {', '.join(_OPTIONS)}"
+            )
+        if options.get("iterations") is None and options.get("time_limit") is None:
+            options["iterations"] = 2000
+        self.settings = JointConfig(**options)
         self.horizon = model.config.horizon
         self.opts = self.settings.vector(self.horizon)
         self.rule = self.settings.rule().vector()
         self.tail = js.harmonic_tail(self.horizon)
-        self.table = JointTable(model.n_actions, 4 * (iterations or 4096))
-        self._node_bytes = self.table.nbytes / self.table.capacity
+        probe = JointTable(model.n_actions, 64)
+        self._node_bytes = probe.nbytes / probe.capacity
         self._finishing = 0.0002
         """Seconds that choosing and reporting take after a timed search (smoothed)."""
+        self._pool = None
         self.last: JointStats | None = None
-        super().__init__(model, seed)
+        self.model = model
         self._warm_up()
+        super().__init__(model, seed)
 
     @property
     def max_nodes(self) -> int:
@@ -225,68 +293,53 @@ class JointAllocator(Allocator):
 
     def _warm_up(self) -> None:
         """Compile (or load from Numba's cache) now, so no decision's budget is spent
-        compiling; draws nothing from `self.rng`."""
-        rng, self.rng = self.rng, np.random.default_rng(0)
-        try:
-            root = self._root(self.model.encode(self.model.initial_state()))
-            self._run(root, 2)
-            self._choose(root)
-        finally:
-            self.rng = rng
-            self.table.clear()
+        compiling."""
+        worker = _Worker(self, np.random.SeedSequence(0))
+        worker.prepare(self.model.encode(self.model.initial_state()))
+        worker.run(2)
+        t = worker.table
+        js.best_joint(
+            worker.root, t.prior, t.arm_visits, t.arm_value, t.arm_block, t.block_visits,
+            t.block_value,
+        )  # fmt: skip
 
     def __repr__(self) -> str:
         s = self.settings
         budget = f"iterations={s.iterations}" if s.iterations else f"time_limit={s.time_limit}"
-        return f"JointAllocator(n={self.model.n}, {budget})"
+        return f"JointAllocator(n={self.model.n}, {budget}, workers={s.workers})"
 
     def reset(self, seed: int | None = None) -> None:
         super().reset(seed)
-        self.salt = int(self.rng.integers(0, 2**62))
-        """Seeds the hashed outcomes of widened edges (`outcomes` > 0)."""
-        if hasattr(self, "table"):
-            self.table.clear()
+        seeds = np.random.SeedSequence(int(self.rng.integers(0, 2**63))).spawn(
+            self.settings.workers
+        )
+        self.workers = [_Worker(self, s) for s in seeds]
         self.decisions = 0
         """Decisions since the last reset."""
         self.iterations_done = 0
-        """Search iterations summed over those decisions."""
+        """Search iterations summed over those decisions (and workers)."""
 
     def act(self, state: ConveyorState) -> tuple[int, int]:
         start = time.perf_counter()  # a time budget counts from the call
         return self.search(self.model.encode(state), start)
 
     def search(self, row: np.ndarray, start: float | None = None) -> tuple[int, int]:
-        """Search from a kernel state row; return (robot, human) action indices."""
+        """Search from a kernel state row; return (robot, human) action indices.
+
+        A time budget runs from `start` (default: now) and holds for the whole call."""
         s = self.settings
         start = time.perf_counter() if start is None else start
-        table = self.table
-        if not s.reuse or table.free() < table.capacity // 4:
-            table.clear()
-        root = self._root(row)
-        reused = int(table.node_visits[root])
-        done = 0
+        reused = sum(w.prepare(row) for w in self.workers)
         if int(row[js.TIME_STEP]) < self.horizon:
             if s.iterations is not None:
-                self._make_room(s.iterations)
-                self._run(root, s.iterations)
-                done = s.iterations
+                self._each(lambda w: w.run(s.iterations))
             else:
                 deadline = start + s.time_limit - self._finishing
-                chunk = 16
-                while True:
-                    self._make_room(chunk)
-                    tic = time.perf_counter()
-                    self._run(root, chunk)
-                    done += chunk
-                    now = time.perf_counter()
-                    left = deadline - now
-                    if left <= 0:
-                        break
-                    rate = chunk / max(now - tic, 1e-9)
-                    chunk = int(max(4, min(rate * left, rate * CHUNK_SECONDS)))
+                self._each(lambda w: w.run_until(deadline))
         searched = time.perf_counter()
-        robot, human = self._choose(root)
-        self.last = self._stats(root, done, reused, time.perf_counter() - start)
+        robot, human = self._choose()
+        done = sum(w.done for w in self.workers)
+        self.last = self._stats(done, reused, time.perf_counter() - start)
         if s.time_limit is not None:
             spent = time.perf_counter() - searched
             self._finishing = min(0.8 * self._finishing + 0.2 * spent, s.time_limit / 4)
@@ -294,56 +347,66 @@ class JointAllocator(Allocator):
         self.iterations_done += done
         return robot, human
 
-    def _make_room(self, iterations: int) -> None:
-        """Grow the table so that `iterations` more fit, up to the memory limit."""
-        table = self.table
-        need = max(table.n_nodes, table.n_blocks) + 2 * iterations + 64
-        if need > table.capacity and table.capacity < self.max_nodes:
-            table.grow(min(self.max_nodes, max(need, 2 * table.capacity)))
+    def _each(self, job) -> None:
+        if len(self.workers) == 1:
+            job(self.workers[0])
+            return
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(len(self.workers), thread_name_prefix="joint")
+        for future in [self._pool.submit(job, w) for w in self.workers]:
+            future.result()
 
-    def _root(self, row: np.ndarray) -> int:
-        t = self.table
-        self._make_room(1)
-        return int(
-            js.root_node(
-                t.keys, t.index, t.counts, t.node_visits, t.prior, t.arm_visits, t.arm_value,
-                t.arm_block, row, self.model.params, self.rule, self.rng,
-            )
-        )  # fmt: skip
+    def _merged(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        arms = [w.root_arms() for w in self.workers]
+        return tuple(sum(a[i] for a in arms) for i in range(4))
 
-    def _run(self, root: int, iterations: int) -> None:
-        t = self.table
-        js.run_iterations(
-            t.keys, t.index, t.counts, t.node_visits, t.prior, t.arm_visits, t.arm_value,
-            t.arm_block, t.block_visits, t.block_value, root, self.model.params, iterations,
-            self.opts, self.rule, self.tail, self.salt, self.rng,
-        )  # fmt: skip
+    def _choose(self) -> tuple[int, int]:
+        """The most visited human arm over all workers, then its most visited robot arm;
+        the rule's action if the root was never expanded."""
+        human_visits, human_value, robot_visits, robot_value = self._merged()
+        if human_visits.sum() == 0:
+            w = self.workers[0]
+            return int(w.table.prior[w.root, 0]), int(w.table.prior[w.root, 1])
+        human = _most_visited(human_visits, human_value)
+        robot = _most_visited(robot_visits[human], robot_value[human])
+        return robot, human
 
-    def _choose(self, root: int) -> tuple[int, int]:
-        t = self.table
-        robot, human = js.best_joint(
-            root, t.prior, t.arm_visits, t.arm_value, t.arm_block, t.block_visits, t.block_value
-        )
-        return int(robot), int(human)
-
-    def _stats(self, root: int, iterations: int, reused: int, seconds: float, top: int = 5):
-        t = self.table
+    def _stats(self, iterations: int, reused: int, seconds: float, top: int = 5) -> JointStats:
+        _, _, robot_visits, robot_value = self._merged()
         names = self.model.action_names
-        rows = []
-        for human in range(self.model.n_actions):
-            block = int(t.arm_block[root, human])
-            if block < 0:
-                continue
-            for robot in range(self.model.n_actions):
-                visits = int(t.block_visits[block, robot])
-                if visits:
-                    mean = float(t.block_value[block, robot] / visits)
-                    rows.append((names[robot], names[human], visits, mean))
+        rows = [
+            (names[r], names[h], int(robot_visits[h, r]), float(robot_value[h, r] / v))
+            for h, r in zip(*np.nonzero(robot_visits), strict=True)
+            if (v := robot_visits[h, r])
+        ]
         rows.sort(key=lambda r: (-r[2], -r[3]))
         return JointStats(
             iterations=iterations,
             seconds=seconds,
-            nodes=t.n_nodes,
+            nodes=sum(w.table.n_nodes for w in self.workers),
             reused_visits=reused,
             best=tuple(rows[:top]),
         )
+
+    def close(self) -> None:
+        """Stop the worker threads (they stop with the process anyway)."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+
+_OPTIONS = tuple(f.name for f in fields(JointConfig))
+
+
+def _signature() -> inspect.Signature:
+    """`JointAllocator(model, seed=None, *, <every JointConfig field>)`, so that the
+    registry and the CLI list the options from the one place they are defined."""
+    head = list(inspect.signature(JointAllocator.__init__).parameters.values())[:3]
+    options = [
+        inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default)
+        for f in fields(JointConfig)
+    ]
+    return inspect.Signature(head + options)
+
+
+JointAllocator.__init__.__signature__ = _signature()

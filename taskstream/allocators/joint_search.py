@@ -60,7 +60,8 @@ J_BACKUP = 10  # BACKUP_MEAN or BACKUP_MAX
 J_MAX_VISITS = 11  # an arm counts in a max backup once tried this often
 J_SELECTION = 12  # SELECT_PUCT or SELECT_UCB (UCB1 with the prior as a progressive bias)
 J_DISCOUNT = 13  # of rewards along the tree and the rollouts (1: the trial's own total)
-N_OPTS = 14
+J_COMMON = 14  # 1: common random numbers: the k-th try of every root action meets scenario k
+N_OPTS = 15
 SELECT_PUCT = 0
 SELECT_UCB = 1
 BACKUP_MEAN = 0
@@ -136,6 +137,29 @@ def _outcome_step(cur, key, robot, human, outcome, p, salt):
 
 
 @njit(cache=True, inline="always")
+def _step(cur, robot, human, p, scenario, rng):
+    """One sampled step: from `rng`, or (scenario != 0) from uniforms that are a hash of
+    the scenario and the time step, so every path through the same scenario meets the
+    same arrivals and the same luck at each step."""
+    if scenario == 0:
+        sample_step(cur, cur, robot, human, p, rng, ARRIVAL_RANDOM)
+        return
+    base = _mix(scenario + cur[TIME_STEP] * np.int64(7919))
+    sample_outcome_step(cur, cur, robot, human, p, _uniform(_mix(base + 1)),
+                        _uniform(_mix(base + 2)), _uniform(_mix(base + 3)),
+                        _uniform(_mix(base + 4)), ARRIVAL_RANDOM)  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def _draw(k, s, scenario, salt, rng):
+    """An integer in [0, k): from `rng`, or from the scenario's hash at this step."""
+    if scenario == 0:
+        return rng.integers(0, k)
+    u = _uniform(_mix(_mix(scenario + s[TIME_STEP] * np.int64(7919)) + salt))
+    return min(k - 1, np.int64(u * k))
+
+
+@njit(cache=True, inline="always")
 def _node_value(node, arm_block, block_visits, block_value, min_visits):
     """The best mean among the node's joint actions tried `min_visits` times (-inf: none)."""
     best = -np.inf
@@ -175,10 +199,10 @@ def _find(keys, index, row):
 
 
 @njit(cache=True, inline="always")
-def _rule_action(s, p, rule, rng):
+def _rule_action(s, p, rule, rng, scenario=0):
     robot, human = rule_choice(s, p, rule)
     if robot == RANDOM_CELL:
-        robot = rng.integers(0, np.int64(p[P_N]))
+        robot = _draw(np.int64(p[P_N]), s, scenario, 5, rng)
     return robot, human
 
 
@@ -290,7 +314,7 @@ def _count_allowed(s, agent, p, mode):
 
 
 @njit(cache=True, inline="always")
-def rollout(s, p, opts, rule, tail, rng):
+def rollout(s, p, opts, rule, tail, scenario, rng):
     """The return to go of the rollout policy from `s`, scored by delivery (s is
     overwritten)."""
     horizon = np.int64(opts[J_HORIZON])
@@ -301,20 +325,20 @@ def rollout(s, p, opts, rule, tail, rng):
     discount = opts[J_DISCOUNT]
     for _ in range(steps):
         if opts[J_ROLLOUT] == ROLLOUT_RULE:
-            robot, human = _rule_action(s, p, rule, rng)
+            robot, human = _rule_action(s, p, rule, rng, scenario)
         else:
-            robot = _nth_allowed(s, ROBOT, rng.integers(0, _count_allowed(s, ROBOT, p, mode)), p,
-                                 mode)  # fmt: skip
-            human = _nth_allowed(s, HUMAN, rng.integers(0, _count_allowed(s, HUMAN, p, mode)), p,
-                                 mode)  # fmt: skip
+            k = _draw(_count_allowed(s, ROBOT, p, mode), s, scenario, 6, rng)
+            robot = _nth_allowed(s, ROBOT, k, p, mode)
+            k = _draw(_count_allowed(s, HUMAN, p, mode), s, scenario, 7, rng)
+            human = _nth_allowed(s, HUMAN, k, p, mode)
         before = s[PACKED]
-        sample_step(s, s, robot, human, p, rng, ARRIVAL_RANDOM)
+        _step(s, robot, human, p, scenario, rng)
         total += weight * delivery_reward(before, s, p, tail)
         weight *= discount
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_value, arm_block,
                    block_visits, block_value, root, p, iterations, opts, rule, tail, salt, rng):  # fmt: skip
     """Run `iterations` iterations from node `root`; return how many nodes were made.
@@ -336,11 +360,13 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
     power = opts[J_OUTCOME_POWER]
     by_max = opts[J_BACKUP] == BACKUP_MAX
     min_visits = np.int64(opts[J_MAX_VISITS])
+    common = opts[J_COMMON] == 1
     for _ in range(iterations):
         node = root
         cur[:] = keys[root]
         length = 0
         leaf = 0.0
+        scenario = np.int64(0)
         while True:
             if cur[TIME_STEP] >= horizon:
                 break
@@ -348,7 +374,7 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
             block = arm_block[node, human]
             if block == NONE:
                 if counts[C_BLOCKS] >= capacity:
-                    leaf = rollout(cur, p, opts, rule, tail, rng)
+                    leaf = rollout(cur, p, opts, rule, tail, scenario, rng)
                     break
                 block = counts[C_BLOCKS]
                 counts[C_BLOCKS] += 1
@@ -364,7 +390,9 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
                 outcome = rng.integers(0, width)
                 _outcome_step(cur, _hash(cur), robot, human, outcome, p, salt)
             else:
-                sample_step(cur, cur, robot, human, p, rng, ARRIVAL_RANDOM)
+                if common and length == 0:
+                    scenario = _mix(salt + block_visits[block, robot] * np.int64(1000003)) | 1
+                _step(cur, robot, human, p, scenario, rng)
             path_nodes[length] = node
             path_humans[length] = human
             path_blocks[length] = block
@@ -378,7 +406,7 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
                                       arm_value, arm_block, cur, p, rule, rng)  # fmt: skip
                     node_visits[child] += 1
                     made += 1
-                leaf = rollout(cur, p, opts, rule, tail, rng)
+                leaf = rollout(cur, p, opts, rule, tail, scenario, rng)
                 break
             node = child
         if length == 0:
