@@ -42,6 +42,8 @@ def add_scenario_flags(parser: argparse.ArgumentParser) -> None:
             kind, metavar = _choice_parser(f.name), "|".join(RULES[f.name])
         elif f.name == "planner_arrivals":
             kind, metavar = _option_parser(None), "P|JSON"
+        elif f.name == "human":
+            kind, metavar = str, "MODEL|JSON"
         else:
             kind = _number_parser(int if f.type in ("int", int) else float)
             metavar = f.type.upper() if isinstance(f.type, str) else "X"

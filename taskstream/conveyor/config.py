@@ -15,36 +15,35 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from .arrivals import make_planner_arrivals
+from .humans import PaperHuman, make_human
+
+# The parameter vector's slots (slots.py), re-exported: the kernel and others import them here.
+from .slots import (  # noqa: F401
+    N_PARAMS,
+    P_ARRIVAL,
+    P_ARRIVAL_STEPS,
+    P_ARRIVAL_TABLE,
+    P_COLLISION_TO,
+    P_DELIVERY_REWARD,
+    P_FAILURE_DIVISOR,
+    P_FATIGUE_RATE,
+    P_HUMAN_FAILURES,
+    P_HUMAN_FOLLOW,
+    P_LR_BIAS,
+    P_MAX_TIREDNESS,
+    P_N,
+    P_REST_LOCATION,
+    P_REST_RECOVERY,
+    P_RESTING,
+    P_ROBOT_ACCURACY,
+    P_ROBOT_INVALID,
+    P_STEP_COST,
+    P_TIREDNESS_COUNT,
+    P_TIREDNESS_VALUES,
+)
 
 #: The belt is held as the bits of one int64, so it can be at most this long.
 MAX_BELT_LENGTH = 62
-
-# Slots of the float64 parameter vector the compiled kernel reads.
-P_N = 0
-P_LR_BIAS = 1
-P_ARRIVAL = 2
-P_MAX_TIREDNESS = 3
-P_FATIGUE_RATE = 4
-P_REST_RECOVERY = 5
-P_FAILURE_DIVISOR = 6
-P_HUMAN_FOLLOW = 7
-P_ROBOT_ACCURACY = 8
-P_STEP_COST = 9
-P_DELIVERY_REWARD = 10
-# Rule codes: the index of the field's value in RULES[field].
-P_REST_LOCATION = 11
-P_RESTING = 12
-P_TIREDNESS_VALUES = 13
-P_TIREDNESS_COUNT = 14
-P_HUMAN_FAILURES = 15
-P_ROBOT_INVALID = 16
-P_COLLISION_TO = 17
-# The planner's arrival schedule: 0 = Bernoulli(P_ARRIVAL) every step; L > 0 = the
-# probability of step t is p[P_ARRIVAL_TABLE + min(t, L) - 1], the last entry holding.
-P_ARRIVAL_STEPS = 18
-N_PARAMS = 19
-#: Where the planner's per-step table starts (the vector is N_PARAMS + L long).
-P_ARRIVAL_TABLE = N_PARAMS
 
 #: The choices of each rule field, the default (docs/scenario.md's) first, then the authors' code's.
 RULES: dict[str, tuple[str, ...]] = {
@@ -155,6 +154,11 @@ class ConveyorConfig:
         "The arrival model planners believe: None for Bernoulli(p_arrival), a probability, or "
         "a bernoulli or schedule process (docs/scenario.md, Arrival processes).",
     )
+    human: object = _setting(
+        None,
+        "The human's fatigue model: None or 'paper' for the paper's (the fields above), or a "
+        "table {model = 'three_compartment', ...} (docs/scenarios.md, Human models).",
+    )
 
     def __post_init__(self) -> None:
         _check_int("n", self.n, 1, MAX_BELT_LENGTH)
@@ -176,6 +180,16 @@ class ConveyorConfig:
         _check_real("delivery_reward", self.delivery_reward, None, None)
         planner = make_planner_arrivals(self.planner_arrivals, self.p_arrival, self.horizon)
         object.__setattr__(self, "planner_arrivals", planner)
+        human = make_human(self.human)
+        object.__setattr__(self, "human", human)
+        if not isinstance(human, PaperHuman):
+            for name in ("tiredness_values", "tiredness_count"):
+                if getattr(self, name) != RULES[name][0]:
+                    raise ValueError(
+                        f"human: got model {human.to_spec()['model']!r} with {name} "
+                        f"{getattr(self, name)!r}; allowed: {name} {RULES[name][0]!r} with a "
+                        "model other than 'paper' (that rule is the paper model's)"
+                    )
         for name, choices in RULES.items():
             value = getattr(self, name)
             if value not in choices:
@@ -252,13 +266,32 @@ class ConveyorConfig:
         return cls(**data)
 
     def to_dict(self) -> dict:
-        """Every field, plain values only; `planner_arrivals` as its table, and left out
-        when it is the default (so a default configuration's JSON is as it always was)."""
+        """Every field, plain values only; `planner_arrivals` and `human` as their tables,
+        each left out when it is the default (so a default configuration's JSON is as it
+        always was)."""
         data = {f.name: getattr(self, f.name) for f in fields(self)}
         planner = data.pop("planner_arrivals")
         if planner is not None:
             data["planner_arrivals"] = planner.to_spec()
+        human = data.pop("human")
+        if not isinstance(human, PaperHuman):
+            data["human"] = human.to_spec()
         return data
+
+    def human_record(self) -> dict:
+        """Who the human is: its model's table, the drift and accuracy every model has,
+        and the paper model's own fields (what a trial stores as its human)."""
+        record = {
+            **self.human.to_spec(),
+            "lr_bias": self.lr_bias,
+            "human_follow_prob": self.human_follow_prob,
+            "max_tiredness": self.max_tiredness,
+            "failure_divisor": self.failure_divisor,
+        }
+        if isinstance(self.human, PaperHuman):
+            record["fatigue_rate"] = self.fatigue_rate
+            record["rest_recovery"] = self.rest_recovery
+        return record
 
     def planner_probabilities(self) -> np.ndarray:
         """The arrival probability a planner believes for each step, step 1 first, the last
@@ -268,16 +301,19 @@ class ConveyorConfig:
         return self.planner_arrivals.planner_probabilities(self.horizon)
 
     def params(self) -> np.ndarray:
-        """The float64 parameter vector that the kernel reads: shape [N_PARAMS + L], L the
-        length of the planner's per-step arrival table (0 unless it is a schedule)."""
+        """The float64 parameter vector that the kernel reads: shape [N_PARAMS + L + B], L
+        the length of the planner's per-step arrival table (0 unless it is a schedule), B
+        the human model's block (0 for the paper's; slots.py)."""
         probs = self.planner_probabilities()
         table = probs if len(probs) > 1 else probs[:0]
-        p = np.empty(N_PARAMS + len(table), dtype=np.float64)
+        block = self.human.block()
+        p = np.empty(N_PARAMS + len(table) + len(block), dtype=np.float64)
+        p[N_PARAMS + len(table) :] = block
         p[P_N] = self.n
         p[P_LR_BIAS] = self.lr_bias
         p[P_ARRIVAL] = probs[0]
         p[P_ARRIVAL_STEPS] = len(table)
-        p[P_ARRIVAL_TABLE:] = table
+        p[P_ARRIVAL_TABLE : P_ARRIVAL_TABLE + len(table)] = table
         p[P_MAX_TIREDNESS] = self.max_tiredness
         p[P_FATIGUE_RATE] = self.fatigue_rate
         p[P_REST_RECOVERY] = self.rest_recovery

@@ -6,7 +6,8 @@ configuration's rule code (`config.RULES`); the step calls the function.
 
 A step is a deterministic function of the state, the joint action and four
 discrete *outcomes*: did the human fail, where did the human land, where did the
-robot land, did a box arrive. `apply_outcome` is that function. The probability
+robot land, did a box arrive. `apply_outcome` is that function. The human's
+fatigue is its model's (`humans`, chosen by a code in `p`). The probability
 of each outcome comes from `human_fail_prob`, `human_dest_prob`, `robot_dest_prob`
 and the arrival probability. The sampler (`sample_step`) and the exact
 enumeration (`enumerate_transitions`) are both built from these, so the
@@ -14,8 +15,6 @@ simulator, the planners' rollouts and dynamic programming share one rulebook.
 
 States are int64 rows laid out as in `layout`; `p` is `ConveyorConfig.params()`.
 """
-
-import math
 
 import numpy as np
 from numba import njit
@@ -26,24 +25,22 @@ from .config import (
     P_ARRIVAL_TABLE,
     P_COLLISION_TO,
     P_DELIVERY_REWARD,
-    P_FAILURE_DIVISOR,
-    P_FATIGUE_RATE,
     P_HUMAN_FAILURES,
     P_HUMAN_FOLLOW,
     P_LR_BIAS,
-    P_MAX_TIREDNESS,
     P_N,
     P_REST_LOCATION,
-    P_REST_RECOVERY,
     P_RESTING,
     P_ROBOT_ACCURACY,
     P_ROBOT_INVALID,
     P_STEP_COST,
-    P_TIREDNESS_COUNT,
-    P_TIREDNESS_VALUES,
 )
+from .humans.engine import human_after, human_fail_chance
+from .humans.paper import tiredness_after  # noqa: F401 (the paper's rule, long imported from here)
 from .layout import (
     BELT,
+    HUMAN_ACTIVE,
+    HUMAN_FATIGUED,
     HUMAN_HAS_BOX,
     HUMAN_POS,
     HUMAN_TIME_SINCE_REST,
@@ -53,8 +50,10 @@ from .layout import (
     ROBOT_POS,
     STATE_SIZE,
     TIME_STEP,
+    get_real,
     get_tiredness,
     row_equals,
+    set_real,
     set_tiredness,
 )
 
@@ -113,10 +112,13 @@ def can_fail(s, human_action, p):
 
 @njit(cache=True, inline="always")
 def human_fail_prob(s, human_action, p):
-    """Probability that the human's action has no effect this step."""
+    """Probability that the human's action has no effect this step (the human model's
+    failure chance, for the actions that can fail)."""
     if not can_fail(s, human_action, p):
         return 0.0
-    return get_tiredness(s) / p[P_FAILURE_DIVISOR]
+    return human_fail_chance(
+        get_tiredness(s), get_real(s, HUMAN_ACTIVE), get_real(s, HUMAN_FATIGUED), p
+    )
 
 
 @njit(cache=True, inline="always")
@@ -189,17 +191,6 @@ def robot_dest_prob(target, dest, p):
 
 
 @njit(cache=True, inline="always")
-def tiredness_after(since_rest_before, p):
-    """Tiredness after a step without rest, from the time since rest before the step."""
-    # The paper's text counts after the step, its code the count before it.
-    count = since_rest_before + 1 if p[P_TIREDNESS_COUNT] == 0 else since_rest_before
-    value = p[P_MAX_TIREDNESS] * (1.0 - math.exp(-p[P_FATIGUE_RATE] * count))
-    if p[P_TIREDNESS_VALUES] == 0:
-        return value  # the paper's text: real
-    return float(round(value))  # the paper's code: Python's round, to the nearest integer
-
-
-@njit(cache=True, inline="always")
 def planner_arrival_p(s, p):
     """P(a box arrives in the step taken from `s`) under the planner's model: p_arrival,
     or the schedule's entry for step t = s[TIME_STEP] + 1 (its last entry past its end)."""
@@ -266,6 +257,8 @@ def apply_outcome(
     h_pos = s[HUMAN_POS]
     h_box = s[HUMAN_HAS_BOX]
     tired = get_tiredness(s)
+    active = get_real(s, HUMAN_ACTIVE)
+    fatigued = get_real(s, HUMAN_FATIGUED)
     since_rest = s[HUMAN_TIME_SINCE_REST]
     r_pos = s[ROBOT_POS]
     r_box = s[ROBOT_HAS_BOX]
@@ -297,12 +290,13 @@ def apply_outcome(
     elif human_action == rest:
         rest_took_effect = True
         h_pos = rest_destination(h_pos, n, p)
-    if is_resting(rest_took_effect, h_pos, n, p):
+    # Fatigue: the human model's step, from the state before it.
+    resting = is_resting(rest_took_effect, h_pos, n, p)
+    tired, active, fatigued = human_after(tired, active, fatigued, since_rest, resting, p)
+    if resting:
         events |= EV_HUMAN_RESTED
-        tired = max(0.0, tired - p[P_REST_RECOVERY])
         since_rest = 0
     else:
-        tired = tiredness_after(since_rest, p)
         since_rest += 1
 
     # 2. The robot's tentative outcome, from s alone.
@@ -344,6 +338,8 @@ def apply_outcome(
     out[PACKED] = packed
     out[MISSED] = missed
     out[TIME_STEP] = t
+    set_real(out, HUMAN_ACTIVE, active)
+    set_real(out, HUMAN_FATIGUED, fatigued)
     return events
 
 

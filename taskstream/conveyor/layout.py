@@ -2,9 +2,13 @@
 
 A state is an int64 array of shape [STATE_SIZE]. Positions use the indices of
 `actions.location_index`; the belt is a bit mask (bit j set = a box at cell j);
-tiredness, the one real-valued field, is kept exactly as the bit pattern of its
-float64 so that the whole state stays one integer row: comparable with `==`,
-hashable as bytes, storable in a tree's preallocated [nodes, STATE_SIZE] table.
+the real-valued fields (tiredness, and the muscle fractions of the three-compartment
+human model) are kept exactly as the bit patterns of their float64s so that the whole
+state stays one integer row: comparable with `==`, hashable as bytes, storable in a
+tree's preallocated [nodes, STATE_SIZE] table.
+
+Columns a scenario part adds go at the end, after TIME_STEP; a part that does not use
+them leaves them 0 (so 0.0 as floats), which is also their value at the start.
 """
 
 import numpy as np
@@ -22,7 +26,11 @@ BELT = 6
 PACKED = 7
 MISSED = 8
 TIME_STEP = 9
-STATE_SIZE = 10
+# The three-compartment human model (humans/three_compartment.py): the active and
+# fatigued fractions as float64 bits (the resting fraction is 1 - active - fatigued).
+HUMAN_ACTIVE = 10
+HUMAN_FATIGUED = 11
+STATE_SIZE = 12
 
 
 @intrinsic
@@ -55,6 +63,17 @@ def get_tiredness(s):
 @njit(cache=True, inline="always")
 def set_tiredness(s, value):
     s[HUMAN_TIREDNESS] = _float_as_bits(np.float64(value))
+
+
+@njit(cache=True, inline="always")
+def get_real(s, column):
+    """The float64 kept as bits in `column`."""
+    return _bits_as_float(s[column])
+
+
+@njit(cache=True, inline="always")
+def set_real(s, column, value):
+    s[column] = _float_as_bits(np.float64(value))
 
 
 @njit(cache=True, inline="always")

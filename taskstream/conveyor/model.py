@@ -61,6 +61,8 @@ class ConveyorModel:
         self.n = self.config.n
         self.n_actions = self.n + 4
         self.action_names = action_names(self.n)
+        self.fractions = self.config.human.FRACTIONS
+        """Whether states carry the human model's muscle fractions."""
 
     def __repr__(self) -> str:
         return f"ConveyorModel({self.config!r})"
@@ -78,14 +80,14 @@ class ConveyorModel:
         return encode(state, self.n)
 
     def decode(self, row: np.ndarray) -> ConveyorState:
-        return decode(row, self.n)
+        return decode(row, self.n, fractions=self.fractions)
 
     def state_from_dict(self, data: dict) -> ConveyorState:
         return ConveyorState.from_dict(data, self.config)
 
     # --- the MDP ---------------------------------------------------------------------
     def initial_state(self) -> ConveyorState:
-        return ConveyorState.initial(self.n, self.config.start)
+        return ConveyorState.initial(self.n, self.config.start, fractions=self.fractions)
 
     def reward(self, next_state: ConveyorState) -> float:
         """docs/scenario.md's reward of the step that led to `next_state`."""
@@ -110,7 +112,7 @@ class ConveyorModel:
             s, ra, ha, self.params, _arrival_code(arrival), states, probs, events
         )
         return [
-            (float(probs[k]), decode(states[k], self.n), kernel.step_reward(states[k], self.params))
+            (float(probs[k]), self.decode(states[k]), kernel.step_reward(states[k], self.params))
             for k in range(count)
         ]
 
@@ -130,7 +132,7 @@ class ConveyorModel:
         ra, ha = self.action_index(robot_action), self.action_index(human_action)
         events = kernel.sample_step(s, out, ra, ha, self.params, rng, _arrival_code(arrival))
         return (
-            decode(out, self.n),
+            self.decode(out),
             kernel.step_reward(out, self.params),
             StepInfo.from_events(events),
         )

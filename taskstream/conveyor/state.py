@@ -16,6 +16,8 @@ from .config import ConveyorConfig
 from .kernel import tiredness_after
 from .layout import (
     BELT,
+    HUMAN_ACTIVE,
+    HUMAN_FATIGUED,
     HUMAN_HAS_BOX,
     HUMAN_POS,
     HUMAN_TIME_SINCE_REST,
@@ -40,6 +42,18 @@ class HumanState:
     tiredness: float = 0.0
     """In [0, max_tiredness]; the human fails an action with probability tiredness / 10."""
     time_since_rest: int = 0
+    active: float | None = None
+    """The active muscle fraction MA, under the three-compartment model (else None)."""
+    fatigued: float | None = None
+    """The fatigued muscle fraction MF, under the three-compartment model (else None);
+    the resting fraction is 1 - active - fatigued, and the tiredness max_tiredness * MF."""
+
+    @property
+    def resting(self) -> float | None:
+        """The resting muscle fraction MR = 1 - MA - MF (None without fractions)."""
+        if self.active is None or self.fatigued is None:
+            return None
+        return 1.0 - self.active - self.fatigued
 
 
 @dataclass(frozen=True)
@@ -68,26 +82,36 @@ class ConveyorState:
         return len(self.belt)
 
     @classmethod
-    def initial(cls, n: int, start: str = "homes") -> ConveyorState:
-        """The state a trial starts in under the `start` rule (a `ConveyorConfig` field)."""
+    def initial(cls, n: int, start: str = "homes", *, fractions: bool = False) -> ConveyorState:
+        """The state a trial starts in under the `start` rule (a `ConveyorConfig` field);
+        with `fractions` (a human model that keeps them) all muscle at rest."""
+        rested = {"active": 0.0, "fatigued": 0.0} if fractions else {}
         if start == "homes":
-            return cls(belt=(0,) * n)
+            return cls(belt=(0,) * n, human=HumanState(**rested))
         if start == "belt_and_rest":
-            return cls(belt=(0,) * n, human=HumanState(pos=0), robot=RobotState(pos="rest"))
+            return cls(
+                belt=(0,) * n, human=HumanState(pos=0, **rested), robot=RobotState(pos="rest")
+            )
         raise ValueError(f"start: got {start!r}; allowed: 'homes', 'belt_and_rest'")
 
     def to_dict(self) -> dict:
+        """The JSON object; `human.active` and `human.fatigued` only where the human
+        model keeps them."""
+        human = {
+            "pos": self.human.pos,
+            "has_box": self.human.has_box,
+            "tiredness": self.human.tiredness,
+            "time_since_rest": self.human.time_since_rest,
+        }
+        if self.human.active is not None:
+            human["active"] = self.human.active
+            human["fatigued"] = self.human.fatigued
         return {
             "time_step": self.time_step,
             "belt": list(self.belt),
             "packed": self.packed,
             "missed": self.missed,
-            "human": {
-                "pos": self.human.pos,
-                "has_box": self.human.has_box,
-                "tiredness": self.human.tiredness,
-                "time_since_rest": self.human.time_since_rest,
-            },
+            "human": human,
             "robot": {"pos": self.robot.pos, "has_box": self.robot.has_box},
         }
 
@@ -106,15 +130,20 @@ class ConveyorState:
         elif len(belt) != config.n:
             raise ValueError(f"belt: got {len(belt)} cells; allowed: exactly n = {config.n}")
         human, robot = data["human"], data["robot"]
-        _expect_keys("human", human, {"pos", "has_box", "tiredness", "time_since_rest"})
+        human_keys = {"pos", "has_box", "tiredness", "time_since_rest"}
+        if config.human.FRACTIONS:
+            human_keys |= {"active", "fatigued"}
+        _expect_keys("human", human, human_keys)
         _expect_keys("robot", robot, {"pos", "has_box"})
         state = cls(
             belt=tuple(int(b) for b in belt),
             human=HumanState(
                 pos=human["pos"],
                 has_box=human["has_box"],
-                tiredness=_snapped(human["tiredness"], human["time_since_rest"], config),
+                tiredness=_snapped(human, config),
                 time_since_rest=human["time_since_rest"],
+                active=human.get("active"),
+                fatigued=human.get("fatigued"),
             ),
             robot=RobotState(pos=robot["pos"], has_box=robot["has_box"]),
             packed=data["packed"],
@@ -126,12 +155,14 @@ class ConveyorState:
         return state
 
 
-def _snapped(tired, since, config: ConveyorConfig):
-    """A typed-in tiredness within TIREDNESS_TOLERANCE of the one its count implies is
-    taken as that value exactly, so the state is one the kernel can reach."""
+def _snapped(human: dict, config: ConveyorConfig):
+    """A typed-in tiredness within TIREDNESS_TOLERANCE of the one its count (or, under
+    the three-compartment model, its fatigued fraction) implies is taken as that value
+    exactly, so the state is one the kernel can reach."""
+    tired, since = human["tiredness"], human["time_since_rest"]
     if not _is_int(since) or since < 0 or not isinstance(tired, (int, float)):
         return tired
-    implied = implied_tiredness(since, config)
+    implied = _implied(since, human.get("fatigued"), config)
     if implied is not None and abs(tired - implied) <= TIREDNESS_TOLERANCE:
         return implied
     return tired
@@ -150,6 +181,48 @@ def _expect_keys(where: str, data, keys: set[str]) -> None:
 
 def _is_int(value) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+def _implied(since, fatigued, config: ConveyorConfig) -> float | None:
+    """The tiredness the state's other fields imply, where the human model fixes it."""
+    if config.human.FRACTIONS:
+        ok = isinstance(fatigued, (int, float)) and not isinstance(fatigued, bool)
+        return config.max_tiredness * float(fatigued) if ok else None
+    if config.human.CODE != 0:  # a model whose tiredness depends on the whole history
+        return None
+    return implied_tiredness(since, config)
+
+
+#: How far the muscle fractions may sum past 1 (floating-point rounding of a step).
+FRACTION_TOLERANCE = 1e-9
+
+
+def _validate_fractions(human: HumanState, config: ConveyorConfig) -> None:
+    if not config.human.FRACTIONS:
+        for name in ("active", "fatigued"):
+            if getattr(human, name) is not None:
+                raise ValueError(
+                    f"human.{name}: got {getattr(human, name)!r}; allowed: none (the human "
+                    f"model {config.human.describe()!r} keeps no muscle fractions)"
+                )
+        return
+    for name in ("active", "fatigued"):
+        value = getattr(human, name)
+        if not _is_real(value) or not 0.0 <= value <= 1.0:
+            raise ValueError(f"human.{name}: got {value!r}; allowed: a number from 0 to 1")
+    if human.active + human.fatigued > 1.0 + FRACTION_TOLERANCE:
+        raise ValueError(
+            f"human.active and human.fatigued: got {human.active!r} and {human.fatigued!r}; "
+            "allowed: a sum of at most 1 (the rest is the resting fraction)"
+        )
+
+
+def _is_real(value) -> bool:
+    return (
+        isinstance(value, (int, float, np.integer, np.floating))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+    )
 
 
 def validate_state(state: ConveyorState, config: ConveyorConfig) -> None:
@@ -193,6 +266,7 @@ def validate_state(state: ConveyorState, config: ConveyorConfig) -> None:
     since = state.human.time_since_rest
     if not _is_int(since) or since < 0:
         raise ValueError(f"human.time_since_rest: got {since!r}; allowed: an integer >= 0")
+    _validate_fractions(state.human, config)
 
 
 #: How far a given tiredness may be from the one its count implies: a value typed to
@@ -216,12 +290,36 @@ def check_history(state: ConveyorState, config: ConveyorConfig) -> None:
     decide, the envs' start states); states built in Python for what-if questions need
     only `validate_state`."""
     human = state.human
-    since, tired = human.time_since_rest, human.tiredness
+    since = human.time_since_rest
     if since > state.time_step:
         raise ValueError(
             f"human.time_since_rest: got {since} with time_step {state.time_step}; allowed: "
             "at most time_step (the count starts at 0 with the trial)"
         )
+    _check_tiredness_history(human, config)
+    if config.resting == "at_rest_location" and human.pos == "rest" and since != 0:
+        raise ValueError(
+            f"human.time_since_rest: got {since} with human.pos 'rest'; allowed: 0 (a step "
+            "that ends at the rest location is a rest under resting = 'at_rest_location')"
+        )
+
+
+def _check_tiredness_history(human: HumanState, config: ConveyorConfig) -> None:
+    """The tiredness against what the human model derives it from: the fatigued fraction
+    (three-compartment), the time since rest (the paper's); a model whose tiredness
+    depends on the whole history has nothing to check."""
+    since, tired = human.time_since_rest, human.tiredness
+    if config.human.FRACTIONS:
+        implied = config.max_tiredness * human.fatigued
+        if abs(tired - implied) > TIREDNESS_TOLERANCE:
+            raise ValueError(
+                f"human.tiredness: got {tired!r} with human.fatigued {human.fatigued!r}; "
+                f"allowed: {implied!r} (max_tiredness * fatigued, under the "
+                "three_compartment model)"
+            )
+        return
+    if config.human.CODE != 0:
+        return
     implied = implied_tiredness(since, config)
     if implied is not None and abs(tired - implied) > TIREDNESS_TOLERANCE:
         raise ValueError(
@@ -238,11 +336,6 @@ def check_history(state: ConveyorState, config: ConveyorConfig) -> None:
                 f"{kind} from 0 to {high} (a count of 0 follows a rest, which leaves at most "
                 "max_tiredness - rest_recovery)"
             )
-    if config.resting == "at_rest_location" and human.pos == "rest" and since != 0:
-        raise ValueError(
-            f"human.time_since_rest: got {since} with human.pos 'rest'; allowed: 0 (a step "
-            "that ends at the rest location is a rest under resting = 'at_rest_location')"
-        )
 
 
 def encode(state: ConveyorState, n: int) -> np.ndarray:
@@ -258,12 +351,16 @@ def encode(state: ConveyorState, n: int) -> np.ndarray:
     s[PACKED] = state.packed
     s[MISSED] = state.missed
     s[TIME_STEP] = state.time_step
+    if state.human.active is not None:
+        s.view(np.float64)[HUMAN_ACTIVE] = float(state.human.active)
+        s.view(np.float64)[HUMAN_FATIGUED] = float(state.human.fatigued)
     return s
 
 
-def decode(s: np.ndarray, n: int) -> ConveyorState:
-    """The friendly state for a kernel row."""
+def decode(s: np.ndarray, n: int, *, fractions: bool = False) -> ConveyorState:
+    """The friendly state for a kernel row; `fractions`: the human model keeps them."""
     belt = int(s[BELT])
+    reals = s.view(np.float64)
     return ConveyorState(
         belt=tuple((belt >> j) & 1 for j in range(n)),
         human=HumanState(
@@ -271,6 +368,8 @@ def decode(s: np.ndarray, n: int) -> ConveyorState:
             has_box=bool(s[HUMAN_HAS_BOX]),
             tiredness=float(s.view(np.float64)[HUMAN_TIREDNESS]),
             time_since_rest=int(s[HUMAN_TIME_SINCE_REST]),
+            active=float(reals[HUMAN_ACTIVE]) if fractions else None,
+            fatigued=float(reals[HUMAN_FATIGUED]) if fractions else None,
         ),
         robot=RobotState(pos=location_name(int(s[ROBOT_POS]), n), has_box=bool(s[ROBOT_HAS_BOX])),
         packed=int(s[PACKED]),

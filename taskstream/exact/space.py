@@ -85,13 +85,25 @@ def table_size(n: int, n_codes: int, human_locations: int, robot_locations: int)
     return human_locations * 2 * n_codes * robot_locations * 2 * (1 << n)
 
 
+def check_finite_human(config: ConveyorConfig) -> None:
+    """Refuse a human model whose state dynamic programming cannot enumerate."""
+    if not config.human.FINITE:
+        raise ValueError(
+            f"human: got {config.human.describe()}; allowed: for the exact solve, a human "
+            "model with finitely many states (paper, linear): its muscle fractions depend "
+            "on the whole history of rests"
+        )
+
+
 def build_space(config: ConveyorConfig) -> StateSpace:
     """Number the (time_since_rest, tiredness) pairs the human can reach within the horizon.
 
     Breadth first over stages from the initial state, through every human action and
     every outcome the kernel gives it (the robot resting at home, the belt empty: the
-    human's fatigue depends on neither).
+    human's fatigue depends on neither). A human model whose state is not finite (the
+    three-compartment muscle fractions) is refused in one line.
     """
+    check_finite_human(config)
     n, p = config.n, config.params()
     rest = n + 3
     s = encode(ConveyorState.initial(n, config.start), n)

@@ -1,0 +1,80 @@
+"""The paper's human (docs/scenario.md, "Fatigue"): tiredness from the time since rest.
+
+    tiredness = max_tiredness * (1 - exp(-fatigue_rate * time_since_rest))
+
+after a step without rest; a successful rest removes `rest_recovery` (floored at 0) and
+restarts the count; an action fails with probability tiredness / failure_divisor.
+Source: the paper's text. The authors' code counts before the step and rounds to an
+integer (`tiredness_count = "before"`, `tiredness_values = "integer"`, set by the
+preset "boxpusher"): that is this model with those two rule fields, not another model.
+
+Its parameters are ConveyorConfig fields (max_tiredness, fatigue_rate, rest_recovery,
+failure_divisor and the two rule fields), so its parameter block is empty and the
+default configuration's vector is what it always was.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from numba import njit
+
+from ..slots import (
+    P_FAILURE_DIVISOR,
+    P_FATIGUE_RATE,
+    P_MAX_TIREDNESS,
+    P_REST_RECOVERY,
+    P_TIREDNESS_COUNT,
+    P_TIREDNESS_VALUES,
+)
+from .base import HUMANS, PAPER_CODE
+
+
+@HUMANS.register("paper")
+@dataclass(frozen=True)
+class PaperHuman:
+    """The paper's fatigue; its parameters are the ConveyorConfig fields named above."""
+
+    CODE = PAPER_CODE
+    FRACTIONS = False
+    FINITE = True
+    TABLE_KEYS = ()
+
+    @classmethod
+    def from_table(cls, table: dict, **_) -> PaperHuman:
+        return cls()
+
+    def block(self) -> tuple[float, ...]:
+        return ()
+
+    def to_spec(self) -> dict:
+        return {"model": "paper"}
+
+    def describe(self) -> str:
+        return "paper"
+
+
+@njit(cache=True, inline="always")
+def tiredness_after(since_rest_before, p):
+    """Tiredness after a step without rest, from the time since rest before the step."""
+    # The paper's text counts after the step, its code the count before it.
+    count = since_rest_before + 1 if p[P_TIREDNESS_COUNT] == 0 else since_rest_before
+    value = p[P_MAX_TIREDNESS] * (1.0 - math.exp(-p[P_FATIGUE_RATE] * count))
+    if p[P_TIREDNESS_VALUES] == 0:
+        return value  # the paper's text: real
+    return float(round(value))  # the paper's code: Python's round, to the nearest integer
+
+
+@njit(cache=True, inline="always")
+def after(tired, active, fatigued, since_rest_before, resting, p):
+    """(tiredness, active, fatigued) after a step; the fractions are not this model's."""
+    if resting:
+        return max(0.0, tired - p[P_REST_RECOVERY]), active, fatigued
+    return tiredness_after(since_rest_before, p), active, fatigued
+
+
+@njit(cache=True, inline="always")
+def fail_chance(tired, active, fatigued, p):
+    """P(an action that can fail does): tiredness / failure_divisor."""
+    return tired / p[P_FAILURE_DIVISOR]
