@@ -10,10 +10,14 @@ from __future__ import annotations
 
 import json
 
+# The import order is the registry's: the paper's human first, the toy last.
+# isort: off
 from .base import HUMANS
-from .linear import LinearHuman
 from .paper import PaperHuman
 from .three_compartment import ThreeCompartmentHuman
+from .linear import LinearHuman
+
+# isort: on
 
 HumanModel = PaperHuman | ThreeCompartmentHuman | LinearHuman
 MODEL_TYPES = (PaperHuman, ThreeCompartmentHuman, LinearHuman)
