@@ -71,6 +71,13 @@ def trial_streams(seed: int | None) -> tuple[np.random.Generator, np.random.Gene
     return np.random.default_rng(arrivals_seq), np.random.default_rng(outcomes_seq), allocator_seed
 
 
+def population_stream(seed: int | None) -> np.random.Generator:
+    """The generator a trial's human is drawn from (a population, in an experiment): a
+    fourth stream of the trial's seed, independent of the three of `trial_streams`, so
+    every allocator on the trial meets the same human and the same draws."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(3,)))
+
+
 def run_episode(
     model: ConveyorModel,
     allocator,

@@ -27,7 +27,7 @@ from pathlib import Path
 
 from ..allocators import make_allocator
 from ..conveyor import ConveyorConfig, ConveyorModel
-from ..episode import run_episode
+from ..episode import population_stream, run_episode
 from .seeds import trial_seed
 from .spec import ExperimentSpec
 from .store import ResultsMismatchError, ResultStore
@@ -42,6 +42,7 @@ class TrialTask:
     experiment: str
     scenario: str
     config: ConveyorConfig
+    """The trial's scenario, with its human drawn when the scenario has a population."""
     arrivals: str
     allocator: str
     """The allocator's label."""
@@ -64,7 +65,9 @@ def plan(spec: ExperimentSpec) -> list[TrialTask]:
     """Every trial of the experiment, trial index outermost.
 
     That order keeps the progress rate (and so its estimate of the time left) steady,
-    and leaves a stopped run with paired trials of every allocator.
+    and leaves a stopped run with paired trials of every allocator. A scenario's
+    population draws trial i's human from the trial's seed alone (`trial_config`), so
+    every allocator on trial i meets the same human.
     """
     cells = [(s, a, tuple(sorted(a.settings().items()))) for s, a in spec.cells()]
     most = max((spec.trials_of(a) for _, a, _ in cells), default=0)
@@ -72,7 +75,7 @@ def plan(spec: ExperimentSpec) -> list[TrialTask]:
         TrialTask(
             experiment=spec.name,
             scenario=scenario.name,
-            config=scenario.config,
+            config=trial_config(scenario, trial_seed(spec.seed, scenario.name, i)),
             arrivals=scenario.arrivals,
             allocator=allocator.label,
             allocator_name=allocator.name,
@@ -87,6 +90,14 @@ def plan(spec: ExperimentSpec) -> list[TrialTask]:
         for scenario, allocator, options in cells
         if i < spec.trials_of(allocator)
     ]
+
+
+def trial_config(scenario, seed: int) -> ConveyorConfig:
+    """The scenario of the trial with this seed: its human drawn from the population's
+    stream of the seed (`episode.population_stream`), or the scenario's own."""
+    if scenario.population is None:
+        return scenario.config
+    return scenario.population.draw(scenario.config, population_stream(seed))
 
 
 def run_trial(task: TrialTask) -> dict:
@@ -111,6 +122,7 @@ def run_trial(task: TrialTask) -> dict:
         "n": task.config.n,
         "scenario_config": json.dumps(task.config.to_dict(), sort_keys=True),
         "arrivals": task.arrivals,
+        "human": json.dumps(task.config.human_record(), sort_keys=True),
         **record.metrics(),
         "deliveries": json.dumps(list(record.deliveries)),
         "wall_seconds": wall,

@@ -22,6 +22,8 @@
     planner_arrivals = 0.6  # optional: what planners believe (a ConveyorConfig field)
     allocators = ["..."]    # optional: labels to run here (default: every allocator)
     exact = true            # optional: also the optimum and exact values (small n only)
+    human = { model = "three_compartment", work_load = 0.4 }   # optional: the human model
+    population = { lr_bias = { draw = "cells" } }   # optional: the human drawn per trial
     n = 5                   # any other key is a ConveyorConfig field
     lr_bias = [0, 2, 4]     # a list where one value belongs: a sweep (sweeps.py)
     sweep = { arrivals = ["paper", "bernoulli"] }   # any sweepable key, lists included
@@ -42,12 +44,15 @@ from pathlib import Path
 from ..allocators import allocator_presets, make_allocator
 from ..conveyor import ConveyorConfig, ConveyorModel, arrivals_text, make_arrivals
 from ..conveyor.config import PRESETS as SCENARIO_PRESETS
+from ..conveyor.humans.population import Population
 from .reference import PAPER_ALLOCATORS, PUBLISHED_ALLOCATORS, published_lengths
 from .sweeps import NEVER_SWEPT, SweepError, Variant, expand
 
 EXPERIMENT_KEYS = ("name", "seed", "trials", "description")
 ALLOCATOR_KEYS = ("label", "name", "preset", "options", "paper", "published", "trials")
 SCENARIO_KEYS = ("name", "preset", "arrivals", "allocators", "exact")
+#: Scenario keys listed after the ConveyorConfig fields (errors list the keys in this order).
+SCENARIO_LATE_KEYS = ("population",)
 #: The variants of greedy and heuristic whose exact values taskstream.exact computes.
 EXACT_RULES = ("spec", "boxpusher")
 TOP_KEYS = ("experiment", "allocator", "scenario")
@@ -111,6 +116,8 @@ class ScenarioSpec:
     values are computed, those of the allocators run here (see `exact_rules_of`)."""
     sweep: tuple[tuple[str, object], ...] = ()
     """(key, value) of each swept key when the scenario is one of a sweep's (sweeps.py)."""
+    population: Population | None = None
+    """The distribution each trial's human is drawn from (`config`'s human when None)."""
 
     def config_json(self) -> str:
         return json.dumps(self.config.to_dict(), sort_keys=True)
@@ -301,7 +308,7 @@ class _Checker:
 
     def scenarios(self, tables: list[dict], allocators) -> tuple[ScenarioSpec, ...]:
         labels = [a.label for a in allocators]
-        allowed = SCENARIO_KEYS + ConveyorConfig.field_names() + ("sweep",)
+        allowed = SCENARIO_KEYS + ConveyorConfig.field_names() + SCENARIO_LATE_KEYS + ("sweep",)
         sweepable = tuple(k for k in allowed if k not in NEVER_SWEPT)
         specs: list[ScenarioSpec] = []
         for i, table in enumerate(tables):
@@ -327,7 +334,7 @@ class _Checker:
         def fail(key: str | None, message: str):
             self.fail(path + (variant.key_path(key) if key else ()), message + swept)
 
-        fields = {k: v for k, v in table.items() if k not in SCENARIO_KEYS}
+        fields = {k: v for k, v in table.items() if k not in SCENARIO_KEYS + SCENARIO_LATE_KEYS}
         preset = table.get("preset")
         if preset is not None and preset not in SCENARIO_PRESETS:
             fail("preset", f"got {preset!r}; allowed: {', '.join(SCENARIO_PRESETS)}")
@@ -338,6 +345,13 @@ class _Checker:
             key = key.split(".")[0]
             fail(key if key in fields else None, reason if reason else str(err))
         arrivals = self.arrivals(table.get("arrivals", "bernoulli"), config, fail)
+        population = None
+        if "population" in table:
+            try:
+                population = Population.from_table(table["population"], config)
+            except ValueError as err:
+                message = str(err).removeprefix("population.").removeprefix("population: ")
+                fail("population", message)
         chosen = table.get("allocators", labels)
         if not isinstance(chosen, list) or not chosen:
             fail("allocators", "allowed: a non-empty list of allocator labels")
@@ -356,11 +370,17 @@ class _Checker:
         if not isinstance(exact, bool):
             fail("exact", f"got {exact!r}; allowed: true or false")
         rules: tuple[str, ...] = ()
+        if exact and population is not None:
+            fail(
+                "exact",
+                "got true with a population; allowed: false (the exact values are one "
+                "human's, and a population draws a human per trial)",
+            )
         if exact:
             self.exact_fits(config, arrivals, lambda message: fail("exact", message))
             rules = exact_rules_of(members, preset)
         return ScenarioSpec(
-            name, config, arrivals, ordered, exact, preset, rules, variant.coordinates
+            name, config, arrivals, ordered, exact, preset, rules, variant.coordinates, population
         )
 
     def published_fits(self, allocator: AllocatorSpec, index: int, scenario: str, n: int):

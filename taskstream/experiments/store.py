@@ -33,6 +33,7 @@ COLUMNS: dict[str, str] = {
     "n": "INTEGER NOT NULL",
     "scenario_config": "TEXT NOT NULL",
     "arrivals": "TEXT NOT NULL",
+    "human": "TEXT",
     "seed": "INTEGER NOT NULL",
     **{
         f.name: ("REAL" if f.type in ("float", float) else "INTEGER")
