@@ -46,7 +46,8 @@ class JointTable:
         self.arm_block = np.full((capacity, a), NONE, dtype=np.int64)  # [N, A] robot block
         self.block_visits = np.zeros((capacity, a), dtype=np.int64)  # [B, A] robot arms
         self.block_value = np.zeros((capacity, a), dtype=np.float64)  # [B, A]
-        self.index = np.full(4 * capacity, NONE, dtype=np.int64)  # hash set of node ids
+        size = 1 << (4 * capacity - 1).bit_length()  # a power of two >= 4 capacity
+        self.index = np.full(size, NONE, dtype=np.int64)  # hash set of node ids
         self.counts = np.zeros(2, dtype=np.int64)
 
     def clear(self) -> None:
