@@ -14,7 +14,7 @@ import inspect
 import math
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -54,6 +54,8 @@ class JointConfig:
     rollout_depth: int = 1000
     arms: str = "useful"
     rest_threshold: float = 3.0
+    rest_when_idle: bool = True
+    rest_stop: int = 4
     reuse: bool = True
     max_memory_mb: float = 512.0
     outcomes: float = 0.0
@@ -94,6 +96,10 @@ class JointConfig:
             raise ValueError(f"rollout_depth: got {self.rollout_depth!r}; allowed: an integer >= 0")
         if not _is_real(self.rest_threshold):
             raise ValueError(f"rest_threshold: got {self.rest_threshold!r}; allowed: a number")
+        if not isinstance(self.rest_when_idle, (bool, np.bool_)):
+            raise ValueError(f"rest_when_idle: got {self.rest_when_idle!r}; allowed: true or false")
+        if not (_is_int(self.rest_stop) and self.rest_stop >= 0):
+            raise ValueError(f"rest_stop: got {self.rest_stop!r}; allowed: an integer >= 0")
         if not (_is_int(self.workers) and 1 <= self.workers <= 64):
             raise ValueError(f"workers: got {self.workers!r}; allowed: an integer from 1 to 64")
         if not isinstance(self.reuse, (bool, np.bool_)):
@@ -103,14 +109,14 @@ class JointConfig:
                 f"max_memory_mb: got {self.max_memory_mb!r}; allowed: a number of MiB >= 1"
             )
 
-    def rule(self) -> RuleSettings:
-        """The prior's and the rollouts' policy: Algorithm 1 with this rest threshold."""
-        return RuleSettings(
-            target=SPEC_HEURISTIC.target,
-            entry_box=SPEC_HEURISTIC.entry_box,
-            robot_seeks_box=SPEC_HEURISTIC.robot_seeks_box,
-            robot_fallback=SPEC_HEURISTIC.robot_fallback,
+    def rule(self, horizon: int) -> RuleSettings:
+        """The prior's and the rollouts' policy: Algorithm 1 with this rest threshold,
+        resting when idle and never in the last `rest_stop` steps if so set."""
+        return replace(
+            SPEC_HEURISTIC,
             rest_threshold=self.rest_threshold,
+            rest_when_idle=self.rest_when_idle,
+            last_rest=max(0, horizon - self.rest_stop) if self.rest_stop else None,
         )
 
     def vector(self, horizon: int) -> np.ndarray:
@@ -248,6 +254,8 @@ class JointAllocator(Allocator):
         "rollout_depth": "most steps a rollout takes (it stops at the horizon anyway)",
         "arms": "actions searched: 'useful' (the action masks), 'legal' or 'all'",
         "rest_threshold": "the prior's and rollouts' human rests at this tiredness",
+        "rest_when_idle": "the prior's and rollouts' human rests when it has nothing to do",
+        "rest_stop": "the prior's and rollouts' human never rests in the trial's last steps",
         "reuse": "keep the table across decisions (the next root is usually in it)",
         "max_memory_mb": "each worker's table memory limit; full, it stops growing, never fails",
         "outcomes": "> 0: an action tried N times has ceil(outcomes (N+1)^outcome_power) "
@@ -275,7 +283,7 @@ class JointAllocator(Allocator):
         self.settings = JointConfig(**options)
         self.horizon = model.config.horizon
         self.opts = self.settings.vector(self.horizon)
-        self.rule = self.settings.rule().vector()
+        self.rule = self.settings.rule(self.horizon).vector()
         self.tail = js.harmonic_tail(self.horizon)
         probe = JointTable(model.n_actions, 64)
         self._node_bytes = probe.nbytes / probe.capacity
