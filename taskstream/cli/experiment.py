@@ -63,8 +63,8 @@ def add_parser(commands, argv: list[str]) -> None:
         "report",
         help="write the report (Markdown, HTML, PNG figures) of a results database",
         description="Write report.md, report.html and the figures: the paper's tables with "
-        "ours beside them, paired differences, Fig. 3 and Fig. 4, and a viewer of each cell's "
-        "best, median and worst trial.",
+        "ours beside them, paired differences, how the ranking of allocators changes across "
+        "scenarios, Fig. 3 and Fig. 4, and a viewer of each cell's best, median and worst trial.",
     )
     report.add_argument("results", metavar="RESULTS", help="the SQLite results database")
     report.add_argument(
@@ -81,6 +81,13 @@ def add_parser(commands, argv: list[str]) -> None:
         action="store_true",
         help="skip the episode viewers of each cell's best, median and worst trial (their "
         "replays run the allocator again: MCTS takes a while)",
+    )
+    report.add_argument(
+        "--baseline",
+        default=None,
+        metavar="SCENARIO",
+        help="the scenario the ranking across scenarios compares with (default: the one "
+        "named 'baseline', else the first)",
     )
     report.set_defaults(handler=report_command)
 
@@ -159,7 +166,15 @@ def report_command(args: argparse.Namespace) -> int:
     if not rows:
         raise CliError(f"RESULTS: {args.results} holds no trials")
     out = Path(args.out) if args.out else _beside(args.results, "-report")
-    files = write_report(rows, out, exact=exact, viewers=not args.no_viewers)
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    if args.baseline is not None and args.baseline not in scenarios:
+        raise CliError(
+            f"--baseline: got {args.baseline!r}; allowed: a scenario of the results "
+            f"({', '.join(scenarios)})"
+        )
+    files = write_report(
+        rows, out, exact=exact, viewers=not args.no_viewers, baseline=args.baseline
+    )
     print(f"report: {files.html} (and {files.markdown.name}, {len(files.figures)} figures)")
     return 0
 

@@ -4,6 +4,7 @@ Data flows one way: experiment file -> trial tasks -> trial rows in the store ->
 statistics -> report. Each stage takes and gives plain values.
 """
 
+from .ranking import RankingComparison, compare_rankings
 from .reference import PublishedTrials, published_trials
 from .runner import TrialTask, plan, run_experiment, run_trial
 from .seeds import trial_seed
@@ -15,6 +16,7 @@ from .stats import (
     mean_interval,
     paired_difference,
     two_sample_test,
+    welch_interval,
 )
 from .store import ResultsMismatchError, ResultStore, export_csv, export_parquet
 
@@ -25,11 +27,13 @@ __all__ = [
     "Interval",
     "PairedDifference",
     "PublishedTrials",
+    "RankingComparison",
     "ResultStore",
     "ResultsMismatchError",
     "ScenarioSpec",
     "TrialTask",
     "TwoSampleTest",
+    "compare_rankings",
     "export_csv",
     "export_parquet",
     "load",
@@ -42,4 +46,5 @@ __all__ = [
     "run_trial",
     "trial_seed",
     "two_sample_test",
+    "welch_interval",
 ]

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .ranking import SWAP, PairChange, RankingComparison, compare_rankings
 from .reference import (
     PAPER_ALLOCATORS,
     PAPER_RESULTS,
@@ -400,6 +401,144 @@ def paired_blocks(cells: list[Cell]) -> list[Block]:
     return blocks
 
 
+def ranking_of(
+    cells: list[Cell], baseline: str | None = None, metric: str = "total_reward"
+) -> RankingComparison | None:
+    """The ranking comparison (ranking.py) of the cells' scenarios, in the report's order."""
+    values: dict[str, dict[str, dict[int, float]]] = defaultdict(dict)
+    for cell in cells:
+        values[cell.scenario][cell.allocator] = cell.by_trial(metric)
+    return compare_rankings(values, baseline=baseline, metric=metric)
+
+
+def _verdict(pair: PairChange) -> str:
+    """What the changes table says of a pair."""
+    if pair.kind == SWAP:
+        return "swap, both intervals exclude 0" if pair.clear else "swap within noise"
+    if pair.here.difference.mean == 0:
+        return "tied here"
+    return "tied in the baseline"
+
+
+def ranking_blocks(comparison: RankingComparison | None) -> list[Block]:
+    """Ranks allocator x scenario, each scenario's agreement with the baseline, and the
+    pairs whose order changes, with paired differences and 95% intervals."""
+    if comparison is None:
+        return []
+    c = comparison
+    name = METRIC_FORMAT[c.metric][0]
+    digits = METRIC_FORMAT[c.metric][1]
+    others = [a for a in c.allocators if a not in c.common]
+    text = (
+        f"Each scenario's allocators ranked by mean {name} (1: the best; equal means share a "
+        "rank; the mean after the colon; —: absent from the scenario), against the baseline "
+        f"scenario {c.baseline} (the scenario named 'baseline', else the first; 'experiment "
+        "report --baseline' chooses another). "
+    )
+    if not c.among_common:
+        text += "Each scenario ranks its own allocators (fewer than two run in every scenario)"
+    else:
+        text += "Ranks are taken among the allocators every scenario runs"
+        if others:
+            text += (
+                "; an allocator run in only some scenarios ("
+                + ", ".join(others)
+                + ") is shown in parentheses at the place it would take among them"
+            )
+    blocks = [
+        Block("h2", "How the ranking changes across scenarios"),
+        Block("p", text + "."),
+    ]
+    rows = []
+    for allocator in c.allocators:
+        row = [allocator]
+        for scenario in c.scenarios:
+            rank = c.rank(allocator, scenario)
+            if rank is None:
+                row.append("—")
+                continue
+            place = str(rank) if allocator in c.common or not c.among_common else f"({rank})"
+            row.append(f"{place}: {c.means[allocator, scenario].mean:.{digits}f}")
+        rows.append(row)
+    header = ["allocator"] + [f"{s} (baseline)" if s == c.baseline else s for s in c.scenarios]
+    blocks.append(_table(header, rows))
+    blocks.append(Block("h3", "Agreement with the baseline"))
+    blocks.append(
+        Block(
+            "p",
+            "Every pair of allocators run both in the baseline and in the scenario: in the "
+            "baseline's order, swapped, or tied in one of the two (equal means); a swap is "
+            "clear when the paired 95% intervals of the difference exclude 0 in both "
+            "scenarios. Kendall's tau-b compares the two scenarios' means over the "
+            "allocators run in both (1: the same order, -1: reversed).",
+        )
+    )
+    agreement_rows = []
+    for scenario in c.scenarios[1:]:
+        a = c.agreement(scenario)
+        clear = sum(1 for p in c.pairs if p.scenario == scenario and p.clear)
+        tau = "—" if math.isnan(a.kendall_tau) else f"{a.kendall_tau:+.2f}"
+        agreement_rows.append(
+            [scenario, str(a.pairs), str(a.same), str(a.swapped), str(clear), str(a.tied), tau]
+        )
+    blocks.append(
+        _table(
+            ["scenario", "pairs", "same order", "swapped", "clear swaps", "tied", "Kendall tau"],
+            agreement_rows,
+        )
+    )
+    blocks.append(Block("h3", "Pairs whose order changes"))
+    changes = c.changes()
+    if not changes:
+        blocks.append(Block("p", "Every pair keeps the baseline's order in every scenario."))
+        return blocks
+    blocks.append(
+        Block(
+            "p",
+            f"A: the allocator ahead in the baseline. A - B: the mean over trials with the "
+            f"same index of A's {name} minus B's ± the 95% Student-t half-width, with the "
+            "paired t-test's p-value here. Change: (A - B here) - (A - B in the baseline); "
+            "the two scenarios share no seeds, so its interval is Welch's.",
+        )
+    )
+    rows = []
+    for pair in changes:
+        rows.append(
+            [
+                pair.scenario,
+                pair.above,
+                pair.below,
+                f"{pair.baseline.difference.n} / {pair.here.difference.n}",
+                _fmt_diff(pair.baseline.difference),
+                _fmt_diff(pair.here.difference),
+                _fmt_p(pair.here.p_value),
+                _fmt_diff(pair.change),
+                _verdict(pair),
+            ]
+        )
+    header = [
+        "scenario",
+        "A",
+        "B",
+        "pairs (baseline / here)",
+        "A - B (baseline)",
+        "A - B (here)",
+        "p (here)",
+        "change",
+        "verdict",
+    ]
+    blocks.append(_table(header, rows))
+    return blocks
+
+
+def _fmt_diff(interval: Interval) -> str:
+    if interval.n == 0:
+        return "—"
+    if math.isnan(interval.half_width):
+        return f"{interval.mean:+.2f}"
+    return f"{interval.mean:+.2f} ± {interval.half_width:.2f}"
+
+
 # --- figures --------------------------------------------------------------------------
 
 
@@ -468,6 +607,45 @@ def figure_belt_lengths(cells: list[Cell], path: Path) -> bool:
     fig.suptitle("Against belt length (band: one standard deviation over trials)")
     fig.savefig(path, dpi=110)
     return True
+
+
+def figure_ranking(comparison: RankingComparison, path: Path) -> None:
+    """Each allocator's mean (95% interval) and rank in every scenario, the baseline first."""
+    from matplotlib.figure import Figure
+
+    c = comparison
+    fig = Figure(figsize=(11, 4.5), layout="constrained")
+    means_ax, ranks_ax = fig.subplots(1, 2)
+    xs = np.arange(len(c.scenarios), dtype=np.float64)
+    spread = 0.6 / max(1, len(c.allocators))
+    for k, allocator in enumerate(c.allocators):
+        found = [c.means.get((allocator, s)) for s in c.scenarios]
+        mean = np.array([i.mean if i else np.nan for i in found])
+        half = np.array([i.half_width if i else np.nan for i in found])
+        offset = (k - (len(c.allocators) - 1) / 2) * spread
+        means_ax.errorbar(
+            xs + offset, mean, yerr=half, fmt="o", color=f"C{k}", capsize=2, label=allocator
+        )
+        ranks = [c.rank(allocator, s) for s in c.scenarios]
+        ranks_ax.plot(
+            xs,
+            [np.nan if r is None else r for r in ranks],
+            marker="o",
+            color=f"C{k}",
+            linestyle="-" if allocator in c.common else ":",
+            label=allocator,
+        )
+    ticks = [_wrap(f"{s} (baseline)" if s == c.baseline else s) for s in c.scenarios]
+    for ax in (means_ax, ranks_ax):
+        ax.set_xticks(xs, ticks, fontsize=8)
+        ax.grid(axis="y", alpha=0.3)
+    means_ax.set_ylabel(f"mean {METRIC_FORMAT[c.metric][0]} (95% interval)")
+    means_ax.legend(fontsize=8)
+    ranks_ax.set_ylabel("rank (1: the best)")
+    ranks_ax.set_yticks(range(1, max(c.ranks.values()) + 1))
+    ranks_ax.invert_yaxis()
+    fig.suptitle("The ranking across scenarios (dotted: an allocator not run in every scenario)")
+    fig.savefig(path, dpi=110)
 
 
 def _wrap(label: str, width: int = 12) -> str:
@@ -740,11 +918,14 @@ def write_report(
     title: str | None = None,
     exact: dict[str, dict] | None = None,
     viewers: bool = True,
+    baseline: str | None = None,
 ) -> ReportFiles:
     """Write report.md, report.html and the figures of one experiment's rows.
 
     `exact`: scenario -> `taskstream.exact.exact_values` dict, for the optimality gaps.
     `viewers`: replay each cell's best, median and worst trial into viewers/*.html.
+    `baseline`: the scenario the ranking across scenarios compares with (default: the
+    one named "baseline", else the first).
     """
     if not rows:
         raise ValueError("report: no trials to report; run the experiment first")
@@ -753,6 +934,7 @@ def write_report(
     experiments = sorted({r["experiment"] for r in rows})
     title = title or f"Experiment {', '.join(experiments)}"
     cells = cells_of(rows)
+    ranking = ranking_of(cells, baseline)
     versions = sorted({r["version"] or "?" for r in rows})
     blocks = [
         Block("h1", title),
@@ -772,6 +954,7 @@ def write_report(
     if viewers:
         blocks += viewer_blocks(cells, out)
     blocks += paired_blocks(cells)
+    blocks += ranking_blocks(ranking)
 
     figures = []
     blocks.append(Block("h2", "Figures"))
@@ -802,6 +985,16 @@ def write_report(
         blocks += [Block("h3", caption), Block("img", path.name, header=(caption,))]
     else:
         blocks.append(Block("p", "Fig. 4 needs an allocator run at two or more belt lengths."))
+    if ranking is not None:
+        path = out / "ranking.png"
+        figure_ranking(ranking, path)
+        figures.append(path)
+        caption = (
+            f"The ranking across scenarios: mean {METRIC_FORMAT[ranking.metric][0]} with its "
+            f"95% interval, and rank, of every allocator in every scenario (baseline "
+            f"{ranking.baseline})."
+        )
+        blocks += [Block("h3", caption), Block("img", path.name, header=(caption,))]
     blocks.append(Block("h2", "Settings"))
     blocks.append(_settings_table(cells))
 

@@ -132,3 +132,26 @@ def two_sample_test(a: Sequence[float], b: Sequence[float]) -> TwoSampleTest:
         mw = _scipy.mannwhitneyu(a, b, alternative="two-sided")
         u, pu = float(mw.statistic), float(mw.pvalue)
     return TwoSampleTest(t, p, u, pu)
+
+
+def welch_interval(a: Sequence[float], b: Sequence[float], confidence: float = 0.95) -> Interval:
+    """mean(a) - mean(b) of two independent samples, with Welch's interval (unequal
+    variances, Welch-Satterthwaite degrees of freedom). `sd` is the standard error and
+    `n` the smaller sample's size.
+
+    The half-width is NaN with fewer than two values on a side, 0 with no spread in either.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if a.size == 0 or b.size == 0:
+        return Interval(math.nan, math.nan, math.nan, 0)
+    difference = float(a.mean() - b.mean())
+    n = min(a.size, b.size)
+    if n < 2:
+        return Interval(difference, math.nan, math.nan, n)
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    se = math.sqrt(va + vb)
+    if se == 0:
+        return Interval(difference, 0.0, 0.0, n)
+    dof = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
+    return Interval(difference, float(_scipy.t.ppf(0.5 + confidence / 2, dof)) * se, se, n)

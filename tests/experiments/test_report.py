@@ -39,7 +39,14 @@ def test_the_report_holds_every_table_and_both_figures(rows, tmp_path):
     files = write_report(rows, tmp_path / "report")
     md = files.markdown.read_text()
     page = files.html.read_text()
-    for title in ("Table I", "Table II", "Table III", "Table IV", "Paired differences"):
+    for title in (
+        "Table I",
+        "Table II",
+        "Table III",
+        "Table IV",
+        "Paired differences",
+        "How the ranking changes across scenarios",
+    ):
         assert title in md and title in page
     for published in (
         "-28.3 ± 1.1",
@@ -55,7 +62,7 @@ def test_the_report_holds_every_table_and_both_figures(rows, tmp_path):
     separators = [line for line in md.splitlines() if line.startswith("|---")]
     assert page.count("<table>") == len(separators) > 6
     names = sorted(p.name for p in files.figures)
-    assert names == ["fig3-n13.png", "fig3-n5.png", "fig3-n9.png", "fig4.png"]
+    assert names == ["fig3-n13.png", "fig3-n5.png", "fig3-n9.png", "fig4.png", "ranking.png"]
     for path in files.figures:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert path.name in md and path.name in page
