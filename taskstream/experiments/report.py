@@ -992,7 +992,8 @@ def write_report(
         caption = (
             f"The ranking across scenarios: mean {METRIC_FORMAT[ranking.metric][0]} with its "
             f"95% interval, and rank, of every allocator in every scenario (baseline "
-            f"{ranking.baseline})."
+            f"{ranking.baseline}); a rank follows the means alone, and 'Pairs whose order "
+            "changes' says which swaps the intervals confirm."
         )
         blocks += [Block("h3", caption), Block("img", path.name, header=(caption,))]
     blocks.append(Block("h2", "Settings"))
