@@ -182,6 +182,7 @@ class _Worker:
             )
         )  # fmt: skip
         self.done = 0
+        self.walked = 0
         return int(t.node_visits[self.root])
 
     def make_room(self, iterations: int) -> None:
@@ -196,7 +197,7 @@ class _Worker:
         t = self.table
         owner = self.owner
         self.make_room(iterations)
-        js.run_iterations(
+        self.walked += js.run_iterations(
             t.keys, t.index, t.counts, t.node_visits, t.prior, t.arm_visits, t.arm_value,
             t.arm_block, t.block_visits, t.block_value, self.root, owner.model.params,
             iterations, owner.opts, owner.rule, owner.tail, self.salt, self.rng,

@@ -341,7 +341,7 @@ def rollout(s, p, opts, rule, tail, scenario, rng):
 @njit(cache=True, nogil=True)
 def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_value, arm_block,
                    block_visits, block_value, root, p, iterations, opts, rule, tail, salt, rng):  # fmt: skip
-    """Run `iterations` iterations from node `root`; return how many nodes were made.
+    """Run `iterations` iterations from node `root`; return the steps walked in the tree.
 
     When the table is full a walk stops where it would make a node or a block and values
     that point by a rollout, so a full table degrades the search, never corrupts it.
@@ -356,6 +356,7 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
     path_rewards = np.empty(horizon + 1, dtype=np.float64)
     cur = np.empty(STATE_SIZE, dtype=np.int64)
     made = 0
+    walked = 0
     widen = opts[J_OUTCOMES]
     power = opts[J_OUTCOME_POWER]
     by_max = opts[J_BACKUP] == BACKUP_MAX
@@ -409,6 +410,7 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
                 leaf = rollout(cur, p, opts, rule, tail, scenario, rng)
                 break
             node = child
+        walked += length
         if length == 0:
             node_visits[node] += 1
             continue
@@ -426,7 +428,7 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
                 best = _node_value(node, arm_block, block_visits, block_value, min_visits)
                 if best > -np.inf:
                     value = best
-    return made
+    return walked
 
 
 @njit(cache=True, inline="always")
