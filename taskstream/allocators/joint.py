@@ -46,12 +46,12 @@ class JointConfig:
 
     iterations: int | None = None
     time_limit: float | None = None
-    exploration: float = 1.0
-    prior_weight: float = 0.5
+    exploration: float = 3.0
+    prior_weight: float = 0.3
     fpu: float = 0.5
     min_range: float = 1.0
     rollout: str = "heuristic"
-    rollout_depth: int = 1000
+    rollout_depth: int = 20
     arms: str = "useful"
     rest_threshold: float = 3.0
     rest_when_idle: bool = True
@@ -63,7 +63,7 @@ class JointConfig:
     backup: str = "mean"
     max_visits: int = 4
     selection: str = "puct"
-    discount: float = 1.0
+    discount: float = 0.85
     common: bool = False
     workers: int = 1
 
@@ -78,10 +78,28 @@ class JointConfig:
             _is_real(self.time_limit) and 0 < self.time_limit < math.inf
         ):
             raise ValueError(f"time_limit: got {self.time_limit!r}; allowed: seconds > 0")
-        for name in ("exploration", "min_range"):
-            value = getattr(self, name)
-            if not (_is_real(value) and 0 <= value < math.inf):
-                raise ValueError(f"{name}: got {value!r}; allowed: a number >= 0")
+        if not (_is_real(self.exploration) and 0 <= self.exploration < math.inf):
+            raise ValueError(f"exploration: got {self.exploration!r}; allowed: a number >= 0")
+        if not (_is_real(self.min_range) and 0 < self.min_range < math.inf):
+            raise ValueError(f"min_range: got {self.min_range!r}; allowed: a number > 0")
+        if not (_is_real(self.discount) and 0 <= self.discount <= 1):
+            raise ValueError(f"discount: got {self.discount!r}; allowed: a number from 0 to 1")
+        if not (_is_real(self.outcomes) and 0 <= self.outcomes < math.inf):
+            raise ValueError(f"outcomes: got {self.outcomes!r}; allowed: 0 (off) or a number > 0")
+        if not (_is_real(self.outcome_power) and 0 < self.outcome_power <= 1):
+            raise ValueError(
+                f"outcome_power: got {self.outcome_power!r}; allowed: a number in (0, 1]"
+            )
+        if not (_is_int(self.max_visits) and self.max_visits >= 1):
+            raise ValueError(f"max_visits: got {self.max_visits!r}; allowed: an integer >= 1")
+        for name, allowed in (("backup", BACKUPS), ("selection", SELECTIONS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(
+                    f"{name}: got {getattr(self, name)!r}; allowed: {', '.join(map(repr, allowed))}"
+                )
+        for name in ("common", "rest_when_idle"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ValueError(f"{name}: got {getattr(self, name)!r}; allowed: true or false")
         for name in ("prior_weight", "fpu"):
             value = getattr(self, name)
             if not (_is_real(value) and 0 <= value <= 1):
@@ -96,8 +114,6 @@ class JointConfig:
             raise ValueError(f"rollout_depth: got {self.rollout_depth!r}; allowed: an integer >= 0")
         if not _is_real(self.rest_threshold):
             raise ValueError(f"rest_threshold: got {self.rest_threshold!r}; allowed: a number")
-        if not isinstance(self.rest_when_idle, (bool, np.bool_)):
-            raise ValueError(f"rest_when_idle: got {self.rest_when_idle!r}; allowed: true or false")
         if not (_is_int(self.rest_stop) and self.rest_stop >= 0):
             raise ValueError(f"rest_stop: got {self.rest_stop!r}; allowed: an integer >= 0")
         if not (_is_int(self.workers) and 1 <= self.workers <= 64):
@@ -287,7 +303,8 @@ class JointAllocator(Allocator):
         self.rule = self.settings.rule(self.horizon).vector()
         self.tail = js.harmonic_tail(self.horizon)
         probe = JointTable(model.n_actions, 64)
-        self._node_bytes = probe.nbytes / probe.capacity
+        # The hash index has 4 to 8 slots a node (a power of two); count 8.
+        self._node_bytes = (probe.nbytes - probe.index.nbytes) / probe.capacity + 8 * 8
         self._finishing = 0.0002
         """Seconds that choosing and reporting take after a timed search (smoothed)."""
         self._pool = None

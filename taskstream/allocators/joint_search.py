@@ -122,7 +122,7 @@ def _uniform(x):
     return ((x >> 11) & np.int64(0x1FFFFFFFFFFFFF)) * (1.0 / 9007199254740992.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _outcome_step(cur, key, robot, human, outcome, p, salt):
     """Outcome number `outcome` of the edge (state key, human, robot): the step drawn from
     uniforms that are a hash of the four and the search's salt, so the same outcome is
@@ -136,7 +136,7 @@ def _outcome_step(cur, key, robot, human, outcome, p, salt):
                         ARRIVAL_RANDOM)  # fmt: skip
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _step(cur, robot, human, p, scenario, rng):
     """One sampled step: from `rng`, or (scenario != 0) from uniforms that are a hash of
     the scenario and the time step, so every path through the same scenario meets the
@@ -159,7 +159,7 @@ def _draw(k, s, scenario, salt, rng):
     return min(k - 1, np.int64(u * k))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _node_value(node, arm_block, block_visits, block_value, min_visits):
     """The best mean among the node's joint actions tried `min_visits` times (-inf: none)."""
     best = -np.inf
@@ -206,7 +206,7 @@ def _rule_action(s, p, rule, rng, scenario=0):
     return robot, human
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _new_node(keys, index, slot, counts, node_visits, prior, arm_visits, arm_value, arm_block,
               row, p, rule, rng):  # fmt: skip
     node = counts[C_NODES]
@@ -245,7 +245,7 @@ def arm_allowed(s, agent, action, p, mode):
     return True
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _select(visits, values, s, agent, favoured, p, opts):
     """The arm PUCT picks among `agent`'s allowed actions in `s` (module docstring)."""
     mode = np.int64(opts[J_ARMS])
@@ -274,10 +274,7 @@ def _select(visits, values, s, agent, favoured, p, opts):
         if not arm_allowed(s, agent, a, p, mode):
             continue
         prior = spread + (weight if a == favoured else 0.0)
-        if visits[a] > 0:
-            q = (values[a] / visits[a] - lo) / span
-        else:
-            q = opts[J_FPU]
+        q = (values[a] / visits[a] - lo) / span if visits[a] > 0 else opts[J_FPU]
         if ucb:
             if visits[a] == 0:
                 score = 1e9 + prior  # every arm once, the favoured first
@@ -313,7 +310,7 @@ def _count_allowed(s, agent, p, mode):
     return count
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rollout(s, p, opts, rule, tail, scenario, rng):
     """The return to go of the rollout policy from `s`, scored by delivery (s is
     overwritten)."""
@@ -340,7 +337,8 @@ def rollout(s, p, opts, rule, tail, scenario, rng):
 
 @njit(cache=True, nogil=True)
 def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_value, arm_block,
-                   block_visits, block_value, root, p, iterations, opts, rule, tail, salt, rng):  # fmt: skip
+                   block_visits, block_value, root, p, iterations, opts, rule, tail, salt,
+                   rng):  # fmt: skip
     """Run `iterations` iterations from node `root`; return the steps walked in the tree.
 
     When the table is full a walk stops where it would make a node or a block and values

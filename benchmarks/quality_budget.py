@@ -1,0 +1,140 @@
+"""Decision quality against time: each search's gap to the optimum at a budget per decision.
+
+    python benchmarks/quality_budget.py --n 5 --budgets 0.01 0.03 0.1 --trials 60
+    python benchmarks/quality_budget.py --n 5 --arrivals paper --trials 200 --budgets 0.1
+
+Two measures, both paired on the same trials:
+
+- Bernoulli arrivals (the default), n small enough for the exact solver: the *regret*
+  of every decision, V*(s) - Q*(s, a), summed over a trial. Its mean is the search's
+  expected gap below V* (the performance-difference identity), without the noise of the
+  trial's own outcomes, so it needs far fewer trials than comparing returns.
+- `--arrivals paper` (or another 0/1 sequence): each trial's return beside the optimal
+  allocator's on the same seed (the V* policy, n <= 7), or beside `--bound` (the
+  clairvoyant bound of `taskstream optimal --bound-only`) where no solver fits.
+
+Trials run in a pool of `--processes` (default 2), one decision budget per core; run it
+on an otherwise idle machine, since a time budget buys what the core gives.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+import taskstream as ts
+from taskstream.exact import solve
+
+SEARCHES = {
+    "mcts": ("mcts", dict(rollout="heuristic")),
+    "mcts-widened": ("mcts", dict(rollout="heuristic", widening=0.7, exploration=1.5)),
+    "joint": ("joint", dict()),
+}
+
+_SOLUTIONS: dict = {}
+
+
+def _solution(config: ts.ConveyorConfig):
+    key = repr(config)
+    if key not in _SOLUTIONS:
+        _SOLUTIONS[key] = solve(config, v_star_only=True, keep_values=True)
+    return _SOLUTIONS[key]
+
+
+class _Regret:
+    """Wraps an allocator and sums the regret of each decision it makes."""
+
+    def __init__(self, inner, solution, model) -> None:
+        self.inner, self.solution, self.model = inner, solution, model
+        self.total = 0.0
+
+    def reset(self, seed=None) -> None:
+        self.inner.reset(seed)
+        self.total = 0.0
+
+    def act(self, state):
+        robot, human = self.inner.act(state)
+        self.total += self.solution.state_value(state) - self.solution.action_value(
+            self.model, state, robot, human
+        )
+        return robot, human
+
+
+def _trials(job) -> list[tuple[float, float, float]]:
+    """(regret or return, optimal allocator's return or nan, iterations a decision)."""
+    config, search, budget, seeds, arrivals = job
+    model = ts.ConveyorModel(config)
+    name, options = SEARCHES[search]
+    allocator = ts.make_allocator(name, model, seed=0, time_limit=budget, **options)
+    out = []
+    if arrivals == "bernoulli":
+        wrapped = _Regret(allocator, _solution(config), model)
+        for seed in seeds:
+            wrapped.reset(seed)
+            ts.run_episode(model, wrapped, arrivals, seed=seed)
+            out.append((wrapped.total, np.nan, allocator.iterations_done / allocator.decisions))
+        return out
+    optimal = None
+    if config.n <= 7:
+        optimal = ts.make_allocator("optimal", model, seed=0)
+    for seed in seeds:
+        allocator.reset(seed)
+        mine = ts.run_episode(model, allocator, arrivals, seed=seed).total_reward
+        best = np.nan
+        if optimal is not None:
+            optimal.reset(seed)
+            best = ts.run_episode(model, optimal, arrivals, seed=seed).total_reward
+        out.append((mine, best, allocator.iterations_done / allocator.decisions))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--n", type=int, default=5)
+    parser.add_argument("--preset", default="spec", choices=("spec", "boxpusher"))
+    parser.add_argument("--budgets", type=float, nargs="+", default=[0.01, 0.03, 0.1])
+    parser.add_argument("--searches", nargs="+", default=list(SEARCHES), choices=list(SEARCHES))
+    parser.add_argument("--trials", type=int, default=60)
+    parser.add_argument("--arrivals", default="bernoulli")
+    parser.add_argument("--bound", type=float, default=None, help="a clairvoyant bound to use")
+    parser.add_argument("--processes", type=int, default=2)
+    args = parser.parse_args()
+    config = ts.ConveyorConfig.preset(args.preset, n=args.n)
+    if args.arrivals == "bernoulli":
+        tic = time.perf_counter()
+        v_star = _solution(config).values["bernoulli"]["optimal"][0]
+        seconds = time.perf_counter() - tic
+        print(f"n = {args.n} ({args.preset}): V* = {v_star:.4f}, solved in {seconds:.0f} s")
+        print("gap: the regret of every decision summed over a trial, with its 95% interval")
+    print()
+    print("| search | budget (s) | iterations a decision | gap | gap, % | trials |")
+    print("|---|---|---|---|---|---|")
+    seeds = list(range(args.trials))
+    for budget in args.budgets:
+        for search in args.searches:
+            parts = [seeds[i :: args.processes] for i in range(args.processes)]
+            jobs = [(config, search, budget, part, args.arrivals) for part in parts]
+            with ProcessPoolExecutor(args.processes) as pool:
+                rows = [row for result in pool.map(_trials, jobs) for row in result]
+            rows = np.array(rows)
+            if args.arrivals == "bernoulli":
+                gaps, scale = rows[:, 0], v_star
+            elif not np.isnan(rows[:, 1]).any():
+                gaps, scale = rows[:, 1] - rows[:, 0], float(np.mean(rows[:, 1]))
+            elif args.bound is not None:
+                gaps, scale = args.bound - rows[:, 0], args.bound
+            else:
+                gaps, scale = -rows[:, 0], float("nan")
+            half = 1.96 * gaps.std(ddof=1) / np.sqrt(len(gaps))
+            print(
+                f"| {search} | {budget:g} | {rows[:, 2].mean():,.0f} | {gaps.mean():.2f} ± "
+                f"{half:.2f} | {100 * gaps.mean() / scale:.1f}% | {len(gaps)} |",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
