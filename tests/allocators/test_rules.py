@@ -231,3 +231,84 @@ def test_resolve_random_cell_draws_a_belt_cell_and_keeps_real_actions():
     assert drawn == {0, 1, 2, 3}
     assert resolve_random_cell(6, 4, rng) == 6
     assert resolve_random_cell(0, 4, rng) == 0
+
+
+# --- the options Algorithm 1 gained for the joint search -----------------------------------
+
+
+def rule(s, lr_bias=0, **options):
+    """(robot, human) of Algorithm 1 with `options` changed, at n = N."""
+    from dataclasses import replace
+
+    from taskstream.allocators.rules import SPEC_HEURISTIC, rule_choice
+
+    model = ConveyorModel(ConveyorConfig(n=N, lr_bias=lr_bias))
+    robot, human = rule_choice(
+        model.encode(s), model.params, replace(SPEC_HEURISTIC, **options).vector()
+    )
+    return int(robot), int(human)
+
+
+def test_rest_when_idle_rests_a_tired_human_with_nothing_to_do():
+    idle = state(tired=1.0)  # empty belt, no box: Algorithm 1 waits at cell n-1
+    assert rule(idle)[1] == N - 1
+    assert rule(idle, rest_when_idle=True)[1] == REST
+    assert rule(state(tired=0.0), rest_when_idle=True)[1] == N - 1  # not tired at all
+    busy = state(belt=(0, 0, 1, 0, 0), tired=1.0)  # a box to go for: go
+    assert rule(busy, rest_when_idle=True)[1] == 1
+    chore = state(hpos="drop", hbox=True, tired=1.0)
+    assert rule(chore, rest_when_idle=True)[1] == PUTDOWN
+
+
+def test_last_rest_stops_rests_from_that_time_step():
+    def at(t):
+        return ConveyorState(
+            belt=(0, 0, 1, 0, 0),
+            human=HumanState(pos=2, tiredness=3.5, time_since_rest=9),
+            robot=RobotState(pos="robot_home"),
+            time_step=t,
+        )
+
+    assert rule(at(10))[1] == REST
+    assert rule(at(10), last_rest=11)[1] == REST
+    assert rule(at(10), last_rest=10)[1] == PICKUP
+    assert rule(at(12), last_rest=10)[1] == PICKUP
+    idle = ConveyorState(
+        belt=(0,) * N, human=HumanState(pos=0, tiredness=1.0, time_since_rest=1), time_step=10
+    )
+    assert rule(idle, rest_when_idle=True, last_rest=10)[1] == N - 1
+
+
+def test_robot_target_far_from_bias_takes_the_farthest_free_cell():
+    belt = (0, 1, 0, 1, 1)  # next-step cells 0, 2 and 3; the human (bias 0) takes 0
+    assert rule(state(belt=belt)) == (2, 0)
+    assert rule(state(belt=belt), robot_target="far_from_bias") == (3, 0)
+    assert rule(state(belt=belt), lr_bias=4, robot_target="far_from_bias") == (0, 3)
+
+
+def test_robot_yields_the_drop_off_to_the_human():
+    human_drops = state(hpos="drop", hbox=True, rpos=3, rbox=True)
+    assert rule(human_drops) == (GOTO_DROP, PUTDOWN)
+    assert rule(human_drops, robot_yields=True) == (REST, PUTDOWN)
+    both_carry = state(hpos=1, hbox=True, rpos=3, rbox=True)
+    assert rule(both_carry) == (GOTO_DROP, GOTO_DROP)
+    assert rule(both_carry, robot_yields=True) == (REST, GOTO_DROP)
+    # The human elsewhere: the robot goes on.
+    assert rule(state(hpos=1, rpos=3, rbox=True), robot_yields=True)[0] == GOTO_DROP
+
+
+@pytest.mark.parametrize(
+    ("options", "field"),
+    [
+        ({"rest_when_idle": 1}, "rest_when_idle"),
+        ({"last_rest": -1}, "last_rest"),
+        ({"last_rest": 2.5}, "last_rest"),
+        ({"robot_target": "nearest"}, "robot_target"),
+        ({"robot_yields": "yes"}, "robot_yields"),
+    ],
+)
+def test_bad_new_rule_options_name_the_field(options, field):
+    from taskstream.allocators.rules import RuleSettings
+
+    with pytest.raises(ValueError, match=field):
+        RuleSettings(**options)
