@@ -218,9 +218,9 @@ def rule_choice(s, p, rule):
                 human = n + 3
     target = human if human < n else NO_TARGET
     robot = _chores(s[ROBOT_POS], s[ROBOT_HAS_BOX], belt, n)
-    if rule[R_ROBOT_YIELDS] == 1 and (robot == n + 1 or robot == n + 2):
-        if _human_ends_at_drop(s[HUMAN_POS], human, n, p):
-            robot = n + 3
+    yields = rule[R_ROBOT_YIELDS] == 1 and (robot == n + 1 or robot == n + 2)
+    if yields and _human_ends_at_drop(s[HUMAN_POS], human, n, p):
+        robot = n + 3
     if robot < 0:
         robot = RANDOM_CELL
         if rule[R_ROBOT_SEEKS_BOX] == 1:

@@ -230,12 +230,6 @@ def test_a_full_table_degrades_without_error_and_plays_useful_actions():
     assert max(stats.nodes for stats in recorder.stats) == limit  # it did fill up
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="max_nodes divides the limit by the bytes a node takes in a 64-node table, "
-    "whose hash index has 4 slots a node; a larger table's index has 4 to 8 (a power of "
-    "two), so a full table overshoots max_memory_mb by up to 32 bytes a node (5% here)",
-)
 def test_the_memory_limit_holds():
     model = ConveyorModel(ConveyorConfig(n=3, horizon=12))
     allocator = ts.make_allocator("joint", model, seed=0, iterations=20000, max_memory_mb=1)
@@ -565,9 +559,6 @@ def test_unknown_options_are_named_by_the_class_too(model):
         JointAllocator(model, budget=3)
 
 
-_UNVALIDATED = "JointConfig does not validate this field"
-
-
 @pytest.mark.parametrize(
     ("options", "field"),
     [
@@ -581,21 +572,16 @@ _UNVALIDATED = "JointConfig does not validate this field"
         pytest.param({"max_visits": 0}, "max_visits", id="max_visits-0 (accepted)"),
     ],
 )
-@pytest.mark.xfail(strict=True, reason=_UNVALIDATED)
 def test_unvalidated_options_are_one_value_error_naming_the_field(model, options, field):
     with pytest.raises(ValueError, match=field):
         allocator = ts.make_allocator("joint", model, seed=0, iterations=50, **options)
         ts.run_episode(model, allocator, "bernoulli", seed=0, horizon=3)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="min_range=0 is allowed (>= 0) but a choice whose tried arms have one mean "
-    "normalises by a range of 0: ZeroDivisionError in _select",
-)
-def test_a_zero_min_range_searches(model):
-    allocator = ts.make_allocator("joint", model, seed=0, iterations=10, min_range=0.0)
-    allocator.act(model.initial_state())
+def test_a_zero_min_range_is_refused_in_one_line(model):
+    # A range of 0 would divide by zero once a choice's tried arms share one mean.
+    with pytest.raises(ValueError, match=r"^min_range: got 0\.0; allowed: a number > 0$"):
+        ts.make_allocator("joint", model, seed=0, iterations=10, min_range=0.0)
 
 
 # --- 9. registry, CLI, presets, env -------------------------------------------------------
@@ -623,9 +609,6 @@ def test_cli_episode_runs_the_joint_search(capsys):
     check_episode_output(out, 3, 30, record)
 
 
-@pytest.mark.xfail(
-    strict=True, reason="an unknown --backup is a KeyError traceback, exit 1, not exit 2"
-)
 def test_cli_bad_backup_is_one_line_exit_two(capsys):
     from tests.test_cli import run_main
 
