@@ -32,6 +32,7 @@ SEARCHES = {
     "mcts": ("mcts", dict(rollout="heuristic")),
     "mcts-widened": ("mcts", dict(rollout="heuristic", widening=0.7, exploration=1.5)),
     "joint": ("joint", dict()),
+    "joint-2-workers": ("joint", dict(workers=2)),
 }
 
 _SOLUTIONS: dict = {}
