@@ -17,12 +17,12 @@ def add_parser(commands, argv: list[str]) -> None:
         help="exact dynamic programming: the optimum, the clairvoyant bound, and the exact "
         "expected reward of random, greedy and heuristic",
         description="Solve the scenario exactly by dynamic programming over its reachable "
-        "states: V* (the best policy when arrivals are Bernoulli(p), what a planner can "
-        "know), the clairvoyant bound for the fixed sequence (the best possible knowing "
-        "every arrival in advance), and the exact expected total reward and packed of "
-        "the optimal policy, random, greedy and heuristic under --arrivals. No sampling: "
-        "the figures are exact. n = 5 at horizon 30 takes seconds, n = 7 minutes "
-        "(docs/optimal.md).",
+        "states: V* (the best policy when arrivals are Bernoulli(p) or a schedule, what a "
+        "planner can know), the clairvoyant bound for the fixed sequence (the best "
+        "possible knowing every arrival in advance), and the exact expected total reward "
+        "and packed of the optimal policy, random, greedy and heuristic under --arrivals. "
+        "No sampling: the figures are exact. n = 5 at horizon 30 takes seconds, n = 7 "
+        "minutes (docs/optimal.md).",
     )
     parser.add_argument(
         "--json", action="store_true", help="print one JSON object instead of a table"
@@ -147,7 +147,8 @@ def format_table(values: dict) -> str:
     def line(label, pair, gap=""):
         return f"{label:44s}{pair['total_reward']:14.6f}{pair['packed']:12.6f}{gap:>12s}"
 
-    lines.append(line("V* (optimal policy, Bernoulli arrivals)", values["v_star"]))
+    modelled = "schedule" if "planner_arrivals" in c else "Bernoulli"
+    lines.append(line(f"V* (optimal policy, {modelled} arrivals)", values["v_star"]))
     if values["clairvoyant"] is not None:
         lines.append(line("clairvoyant bound (the fixed sequence)", values["clairvoyant"]))
     lines.append("")

@@ -2,9 +2,11 @@
 
 `forward_stage` lists the states reachable one step later; `backward_chunk` computes,
 for states of a stage, the values of several policies at once from the next stage's
-table: the optimum, random, greedy and heuristic under Bernoulli arrivals, and the
-clairvoyant optimum, random, greedy, heuristic and the Bernoulli-optimal policy under
-a fixed arrival sequence (or, with `n_cols` = 2, the optimum alone).
+table: the optimum, random, greedy and heuristic under the planner's model of arrivals
+(the "B" columns: Bernoulli(p_arrival), or a schedule whose step-t + 1 entry
+`kernel.planner_arrival_p` gives at stage t), and the clairvoyant optimum, random,
+greedy, heuristic and the model-optimal policy under a fixed arrival sequence (or, with
+`n_cols` = 2, the optimum alone).
 
 Successors come from the kernel's independent factors (`human_outcomes`,
 `robot_outcomes`, both arrivals) combined by `apply_outcome`: the same pieces
@@ -39,7 +41,6 @@ from numba import njit, prange
 
 from ..allocators.rules import RANDOM_CELL, rule_choice
 from ..conveyor import kernel
-from ..conveyor.config import P_ARRIVAL
 from ..conveyor.layout import (
     BELT,
     HUMAN_POS,
@@ -47,6 +48,7 @@ from ..conveyor.layout import (
     ROBOT_HAS_BOX,
     ROBOT_POS,
     STATE_SIZE,
+    TIME_STEP,
     row_equals,
 )
 from .space import decode_index, state_index
@@ -325,12 +327,13 @@ def backward_chunk(
     n_cols = v_next.shape[1]
     with_fixed = n_cols == N_COLUMNS
     with_rules = n_cols >= N_BERNOULLI_COLUMNS
-    pb1 = p[P_ARRIVAL]
-    pb0 = 1.0 - pb1
     r_dest, r_prob, r_count = robot_table(n, p)
     (failed_, dest_, prob_, h_count_, effect_of_, rep_action_, rep_case_, prefix_, slots,
      rows, r_effect_of, r_rep_action, r_rep_case, keys) = _scratch(n)  # fmt: skip
     s = np.zeros(STATE_SIZE, dtype=np.int64)
+    s[TIME_STEP] = t
+    pb1 = kernel.planner_arrival_p(s, p)  # the step's p: a schedule's entry, or p_arrival
+    pb0 = 1.0 - pb1
     nxt = np.zeros(STATE_SIZE, dtype=np.int64)
     max_h = width * (n + 1)
     max_r = width * n

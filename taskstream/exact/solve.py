@@ -21,7 +21,12 @@ import numpy as np
 
 from ..allocators.rules import RULE_PRESETS, SPEC_GREEDY, SPEC_HEURISTIC, RuleSettings
 from ..conveyor import ConveyorConfig, ConveyorState, make_arrivals
-from ..conveyor.arrivals import PAPER_SEQUENCE, BernoulliArrivals, FixedArrivals
+from ..conveyor.arrivals import (
+    PAPER_SEQUENCE,
+    BernoulliArrivals,
+    FixedArrivals,
+    ScheduleArrivals,
+)
 from ..conveyor.state import encode
 from . import _dp
 from .space import StateSpace, build_space, state_index, table_size
@@ -55,9 +60,11 @@ class Solution:
     """Everything `solve` found for one configuration (and fixed sequence, if any).
 
     `values[arrivals][policy]` is (expected total reward, expected packed) of a trial
-    from the initial state: arrivals "bernoulli" (policies optimal, random, greedy,
-    heuristic) and, with a sequence, "fixed" (clairvoyant, optimal = the
-    Bernoulli-optimal policy played on the sequence, random, greedy, heuristic).
+    from the initial state: arrivals "bernoulli" (the planner's model of `config`:
+    Bernoulli(p_arrival), or its `planner_arrivals`, a probability or a schedule read
+    step by step; policies optimal, random, greedy, heuristic) and, with a sequence,
+    "fixed" (clairvoyant, optimal = the model-optimal policy played on the sequence,
+    random, greedy, heuristic).
     """
 
     config: ConveyorConfig
@@ -207,6 +214,11 @@ def solve(
 ) -> Solution:
     """Dynamic programming over the reachable states of `config`'s horizon.
 
+    The arrivals of the "bernoulli" values are `config`'s planner model: Bernoulli
+    (p_arrival or `planner_arrivals`'s p), or a `planner_arrivals` schedule, whose p of
+    step t + 1 the backward pass uses at stage t (the stage is the time step, so the
+    state stays finite).
+
     `sequence`: a fixed arrival sequence (0/1 bits, step 1 first, at least horizon long)
     for the clairvoyant bound and the fixed-sequence values, or None. `greedy` and
     `heuristic` are the variants of the two rules evaluated (docs/scenario.md's by default).
@@ -336,14 +348,15 @@ def exact_values(
     `rules` names the variant of greedy and heuristic evaluated: "spec" or "boxpusher"
     (the allocators' presets).
 
-    `arrivals`: "paper", "bernoulli", a 0/1 sequence, or an arrival source. Keys:
-    v_star (the Bernoulli-optimal policy under Bernoulli arrivals), clairvoyant (the
-    optimum knowing the fixed sequence in advance: the paper's when arrivals are
-    Bernoulli; None if the horizon is longer), allocators (name -> total_reward and
+    `arrivals`: "paper", "bernoulli", a 0/1 sequence, a schedule, or an arrival source.
+    Keys: v_star (the optimal policy under the modelled arrivals: Bernoulli, or the
+    schedule step by step), clairvoyant (the optimum knowing the fixed sequence in
+    advance: the paper's when arrivals are Bernoulli or a schedule; None if the horizon
+    is longer), allocators (name -> total_reward and
     packed under `arrivals`, "optimal" being the Bernoulli-optimal policy), and
     optimum: the figure an allocator's optimality gap is measured from under
-    `arrivals` (v_star for Bernoulli arrivals, the clairvoyant bound for a fixed
-    sequence; `optimality_gap` subtracts).
+    `arrivals` (v_star for Bernoulli or schedule arrivals, the clairvoyant bound for a
+    fixed sequence; `optimality_gap` subtracts).
     """
     source = make_arrivals(arrivals, config.p_arrival)
     config = world_config(config, source)
@@ -400,16 +413,21 @@ def exact_values(
 
 
 def world_config(config: ConveyorConfig, source) -> ConveyorConfig:
-    """The configuration the exact solve models: the trial's own arrivals, so a Bernoulli
-    process's p and no `planner_arrivals` (the optimum knows the world; what a planner
-    believes does not enter it). Processes other than Bernoulli and fixed are refused."""
+    """The configuration the exact solve models: the trial's own arrivals (the optimum
+    knows the world; what a planner believes does not enter it). A Bernoulli process's p
+    with no `planner_arrivals`; a schedule as the `planner_arrivals` the backward pass
+    reads step by step; a fixed sequence with no `planner_arrivals`. Bursty and recorded
+    streams are refused (their state is not finite to the solve, or not a model)."""
     if isinstance(source, BernoulliArrivals):
         return replace(config, p_arrival=source.p, planner_arrivals=None)
+    if isinstance(source, ScheduleArrivals):
+        source.check_horizon(config.horizon)
+        return replace(config, planner_arrivals=source)
     if isinstance(source, FixedArrivals):
         return replace(config, planner_arrivals=None)
     raise ValueError(
-        f"arrivals: got {source.describe()}; allowed: for the exact solve, bernoulli or a fixed "
-        "sequence (the other arrival processes are not solved exactly yet)"
+        f"arrivals: got {source.describe()}; allowed: for the exact solve, bernoulli, a "
+        "schedule or a fixed sequence (the other arrival processes are not solved exactly)"
     )
 
 

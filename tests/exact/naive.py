@@ -30,23 +30,29 @@ def policy_actions(model: ConveyorModel, kind: str, state: ConveyorState, table=
     return [(1.0, int(r), int(h))]
 
 
-def expectimax(model: ConveyorModel, kind: str, arrivals=None, table=None):
+def expectimax(model: ConveyorModel, kind: str, arrivals=None, table=None, p_of_step=None):
     """(expected total reward, expected packed) from the initial state over the horizon.
 
     kind: "optimal" (max over joint actions, value only), or a policy for
-    `policy_actions`. arrivals: None (Bernoulli) or a sequence of bits, step 1 first.
+    `policy_actions`. arrivals: None (the model's own arrivals) or a sequence of bits,
+    step 1 first. p_of_step: a list of P(a box arrives in step t), step 1 first, mixing
+    the two fixed-arrival transitions by hand (an independent reading of a schedule).
     """
     horizon = model.config.horizon
     width = model.n + 4
 
     def q(state, r, h):
         t = state.time_step
-        bit = None if arrivals is None else int(arrivals[t])
+        if p_of_step is not None:
+            mix = [(1.0 - p_of_step[t], 0), (p_of_step[t], 1)]
+        else:
+            mix = [(1.0, None if arrivals is None else int(arrivals[t]))]
         value = packed = 0.0
-        for prob, nxt, reward in model.transitions(state, r, h, arrival=bit):
-            v, k = best(nxt)
-            value += prob * (reward + v)
-            packed += prob * (nxt.packed - state.packed + k)
+        for weight, bit in mix:
+            for prob, nxt, reward in model.transitions(state, r, h, arrival=bit):
+                v, k = best(nxt)
+                value += weight * prob * (reward + v)
+                packed += weight * prob * (nxt.packed - state.packed + k)
         return value, packed
 
     @cache

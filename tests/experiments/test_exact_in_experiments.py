@@ -113,3 +113,19 @@ def test_allocators_of_both_variants_get_an_exact_solve_each(tmp_path):
     for rules, label in (("spec", "Greedy (spec)"), ("boxpusher", "Greedy (authors')")):
         line = next(x for x in text.splitlines() if x.startswith(f"| {label} |"))
         assert f"{values['by_rules'][rules]['greedy']['total_reward']:.2f}" in line
+
+
+def test_schedule_arrivals_get_the_optimum_for_that_schedule(tmp_path):
+    schedule = '{ process = "schedule", p = [0.9, 0.2, 0.8, 0.8, 0.1] }'
+    spec = parse(FILE.replace('arrivals = "10111"', f"arrivals = {schedule}"))
+    results = tmp_path / "r.sqlite"
+    run_experiment(spec, results, jobs=1, progress=False)
+    with ResultStore(results) as store:
+        values = store.exact("tiny-exact")["n2"]["exact_values"]
+    expected = exact_values(
+        ConveyorConfig(n=2, horizon=5),
+        {"process": "schedule", "p": [0.9, 0.2, 0.8, 0.8, 0.1]},
+    )
+    assert values["optimum_kind"] == "v_star"
+    assert values["optimum"] == pytest.approx(expected["optimum"])
+    assert values["allocators"]["greedy"] == pytest.approx(expected["allocators"]["greedy"])
