@@ -167,6 +167,29 @@ def step_distribution(
     return {s: p for s, p in dist.items() if p != 0}
 
 
+def bursty_step_distribution(
+    config: ConveyorConfig,
+    state: ConveyorState,
+    robot_action: int,
+    human_action: int,
+    arrival: int | None = None,
+) -> dict[ConveyorState, Fraction]:
+    """`step_distribution` under the bursty planner model, read from docs/scenarios.md: a
+    box arrives with the rate of the state's regime (unless `arrival` fixes it), then the
+    regime switches with its switching probability, independently of everything else."""
+    bursty = config.planner_arrivals
+    rate = Fraction(bursty.busy if state.regime == 1 else bursty.calm)
+    switch = Fraction(bursty.to_calm if state.regime == 1 else bursty.to_busy)
+    arrivals = [(1 - rate, 0), (rate, 1)] if arrival is None else [(Fraction(1), arrival)]
+    dist: dict[ConveyorState, Fraction] = {}
+    for pa, a in arrivals:
+        for nxt, p in step_distribution(config, state, robot_action, human_action, a).items():
+            for ps, regime in ((1 - switch, state.regime), (switch, 1 - state.regime)):
+                key = replace(nxt, regime=regime)
+                dist[key] = dist.get(key, Fraction(0)) + pa * p * ps
+    return {s: p for s, p in dist.items() if p != 0}
+
+
 def step_events(config, state, robot_action, human_action, arrival=None):
     """[(probability, next_state, collision, human_failed)] before merging, for event checks."""
     rows = []

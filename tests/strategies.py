@@ -102,6 +102,7 @@ def _key(state: ConveyorState):
         state.packed,
         state.missed,
         state.time_step,
+        state.regime,
     )
 
 

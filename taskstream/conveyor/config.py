@@ -14,11 +14,14 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .arrivals import make_planner_arrivals
+from .arrivals import BurstyArrivals, make_planner_arrivals
 from .humans import PaperHuman, make_human
 
 # The parameter vector's slots (slots.py), re-exported: the kernel and others import them here.
 from .slots import (  # noqa: F401
+    ARRIVAL_BURSTY,
+    BURSTY_SWITCH,
+    BURSTY_TABLE,
     N_PARAMS,
     P_ARRIVAL,
     P_ARRIVAL_STEPS,
@@ -152,7 +155,8 @@ class ConveyorConfig:
     planner_arrivals: object = _setting(
         None,
         "The arrival model planners believe: None for Bernoulli(p_arrival), a probability, or "
-        "a bernoulli or schedule process (docs/scenario.md, Arrival processes).",
+        "a bernoulli, schedule or bursty process (docs/scenarios.md, What the planner "
+        "believes); bursty adds the regime to the state.",
     )
     human: object = _setting(
         None,
@@ -236,6 +240,11 @@ class ConveyorConfig:
         )
 
     @property
+    def has_regime(self) -> bool:
+        """Whether states carry the bursty planner model's regime (0 calm, 1 busy)."""
+        return isinstance(self.planner_arrivals, BurstyArrivals)
+
+    @property
     def n_locations(self) -> int:
         """Location indices in use: cells, drop, two homes, and the rest location if any."""
         return self.n + 4 if self.robot_uses_rest else self.n + 3
@@ -295,24 +304,33 @@ class ConveyorConfig:
 
     def planner_probabilities(self) -> np.ndarray:
         """The arrival probability a planner believes for each step, step 1 first, the last
-        entry holding after the end: [p_arrival] by default, one entry for any Bernoulli."""
+        entry holding after the end: [p_arrival] by default, one entry for any Bernoulli.
+        The bursty model has none (a ValueError): its rate is the state's regime's."""
         if self.planner_arrivals is None:
             return np.array([self.p_arrival], dtype=np.float64)
         return self.planner_arrivals.planner_probabilities(self.horizon)
 
     def params(self) -> np.ndarray:
         """The float64 parameter vector that the kernel reads: shape [N_PARAMS + L + B], L
-        the length of the planner's per-step arrival table (0 unless it is a schedule), B
-        the human model's block (0 for the paper's; slots.py)."""
-        probs = self.planner_probabilities()
-        table = probs if len(probs) > 1 else probs[:0]
+        the length of the planner's per-step arrival table (0 unless it is a schedule;
+        BURSTY_TABLE for the bursty model, flagged by P_ARRIVAL_STEPS = ARRIVAL_BURSTY,
+        with its stationary rate at P_ARRIVAL), B the human model's block (0 for the
+        paper's; slots.py)."""
+        if self.has_regime:
+            table = self.planner_arrivals.planner_table()
+            probs = np.array([self.planner_arrivals.long_run_rate()])
+            steps = ARRIVAL_BURSTY
+        else:
+            probs = self.planner_probabilities()
+            table = probs if len(probs) > 1 else probs[:0]
+            steps = len(table)
         block = self.human.block()
         p = np.empty(N_PARAMS + len(table) + len(block), dtype=np.float64)
         p[N_PARAMS + len(table) :] = block
         p[P_N] = self.n
         p[P_LR_BIAS] = self.lr_bias
         p[P_ARRIVAL] = probs[0]
-        p[P_ARRIVAL_STEPS] = len(table)
+        p[P_ARRIVAL_STEPS] = steps
         p[P_ARRIVAL_TABLE : P_ARRIVAL_TABLE + len(table)] = table
         p[P_MAX_TIREDNESS] = self.max_tiredness
         p[P_FATIGUE_RATE] = self.fatigue_rate

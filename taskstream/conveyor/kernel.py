@@ -20,6 +20,8 @@ import numpy as np
 from numba import njit
 
 from .config import (
+    ARRIVAL_BURSTY,
+    BURSTY_SWITCH,
     P_ARRIVAL,
     P_ARRIVAL_STEPS,
     P_ARRIVAL_TABLE,
@@ -46,6 +48,7 @@ from .layout import (
     HUMAN_TIME_SINCE_REST,
     MISSED,
     PACKED,
+    REGIME,
     ROBOT_HAS_BOX,
     ROBOT_POS,
     STATE_SIZE,
@@ -191,13 +194,29 @@ def robot_dest_prob(target, dest, p):
 
 
 @njit(cache=True, inline="always")
+def has_regime(p):
+    """Whether the planner's model is the bursty process (the state's REGIME column)."""
+    return np.int64(p[P_ARRIVAL_STEPS]) == ARRIVAL_BURSTY
+
+
+@njit(cache=True, inline="always")
 def planner_arrival_p(s, p):
     """P(a box arrives in the step taken from `s`) under the planner's model: p_arrival,
-    or the schedule's entry for step t = s[TIME_STEP] + 1 (its last entry past its end)."""
+    the schedule's entry for step t = s[TIME_STEP] + 1 (its last entry past its end), or
+    the bursty model's rate of the regime s[REGIME]."""
     steps = np.int64(p[P_ARRIVAL_STEPS])
     if steps == 0:
         return p[P_ARRIVAL]
+    if steps == ARRIVAL_BURSTY:
+        return p[P_ARRIVAL_TABLE + s[REGIME]]
     return p[P_ARRIVAL_TABLE + min(s[TIME_STEP], steps - 1)]
+
+
+@njit(cache=True, inline="always")
+def regime_switch_p(s, p):
+    """P(the bursty model's regime switches after the step from `s`): to_busy when calm,
+    to_calm when busy. The switch comes after the step's arrival, independent of it."""
+    return p[P_ARRIVAL_TABLE + BURSTY_SWITCH + s[REGIME]]
 
 
 @njit(cache=True, inline="always")
@@ -266,6 +285,7 @@ def apply_outcome(
     packed = s[PACKED]
     missed = s[MISSED]
     t = s[TIME_STEP] + 1
+    regime = s[REGIME]
 
     events = 0
     taken = np.int64(0)  # bit mask of cells picked up this step
@@ -338,6 +358,7 @@ def apply_outcome(
     out[PACKED] = packed
     out[MISSED] = missed
     out[TIME_STEP] = t
+    out[REGIME] = regime  # the bursty model's switch is its own outcome (`switch_regime`)
     set_real(out, HUMAN_ACTIVE, active)
     set_real(out, HUMAN_FATIGUED, fatigued)
     return events
@@ -360,13 +381,34 @@ def _pick_cell(u, target, p, is_human):
 
 
 @njit(cache=True, inline="always")
+def switch_regime(out, switched):
+    """The bursty model's regime switch, after `apply_outcome` wrote `out`."""
+    if switched:
+        out[REGIME] = 1 - out[REGIME]
+
+
+@njit(cache=True, inline="always")
+def _switch_uniform(u_arrival, p_box, arrival_drawn, arrived):
+    """A uniform for the regime switch, independent of the arrival, from the arrival's
+    own: u_arrival itself when the arrival was given, else its rescaled position within
+    the arrival's outcome (u / p if a box came, (u - p) / (1 - p) if not)."""
+    if not arrival_drawn:
+        return u_arrival
+    if arrived == 1:
+        return u_arrival / p_box
+    return (u_arrival - p_box) / (1.0 - p_box)
+
+
+@njit(cache=True, inline="always")
 def sample_outcome_step(
     s, out, robot_action, human_action, p, u_fail, u_human, u_robot, u_arrival, arrival
 ):
     """One sampled step from four uniforms in [0, 1); returns the event mask.
 
     Each uniform drives one factor, so a fixed stream of uniforms gives common
-    random numbers whatever the actions are.
+    random numbers whatever the actions are. Under the bursty planner model the
+    regime's switch is drawn from the arrival's uniform too (`_switch_uniform`), so
+    no model draws more uniforms than before.
     """
     n = belt_length(p)
     failed = u_fail < human_fail_prob(s, human_action, p)
@@ -376,9 +418,19 @@ def sample_outcome_step(
     r_dest = 0
     if robot_action < n:
         r_dest = _pick_cell(u_robot, robot_action, p, False)
-    if arrival == ARRIVAL_RANDOM:
-        arrival = 1 if u_arrival < planner_arrival_p(s, p) else 0
-    return apply_outcome(s, out, robot_action, human_action, failed, h_dest, r_dest, arrival, p)
+    if not has_regime(p):
+        if arrival == ARRIVAL_RANDOM:
+            arrival = 1 if u_arrival < planner_arrival_p(s, p) else 0
+        return apply_outcome(s, out, robot_action, human_action, failed, h_dest, r_dest, arrival, p)
+    p_box = planner_arrival_p(s, p)
+    p_switch = regime_switch_p(s, p)
+    drawn = arrival == ARRIVAL_RANDOM
+    if drawn:
+        arrival = 1 if u_arrival < p_box else 0
+    u_switch = _switch_uniform(u_arrival, p_box, drawn, arrival)
+    events = apply_outcome(s, out, robot_action, human_action, failed, h_dest, r_dest, arrival, p)
+    switch_regime(out, u_switch < p_switch)
+    return events
 
 
 @njit(cache=True, inline="always")
@@ -394,8 +446,9 @@ def sample_step(s, out, robot_action, human_action, p, rng, arrival):
 
 
 def max_outcomes(n: int) -> int:
-    """Upper bound on the distinct successors of one step: (fail + n cells) x 3 x 2."""
-    return (n + 1) * 3 * 2
+    """Upper bound on the distinct successors of one step: (fail + n cells) x 3 robot
+    cells x 2 arrivals x 2 regime switches (the bursty planner model's)."""
+    return (n + 1) * 3 * 2 * 2
 
 
 @njit(cache=True)
@@ -463,6 +516,16 @@ def arrival_prob(s, arrived, arrival, p):
 
 
 @njit(cache=True)
+def regime_prob(s, switched, p):
+    """P(the regime switches (1) or not (0)) after the step from `s`: 1 for "not" when
+    the planner's model has no regime."""
+    if not has_regime(p):
+        return 1.0 if switched == 0 else 0.0
+    p_switch = regime_switch_p(s, p)
+    return p_switch if switched == 1 else 1.0 - p_switch
+
+
+@njit(cache=True)
 def enumerate_transitions(
     s, robot_action, human_action, p, arrival, out_states, out_probs, out_events
 ):
@@ -470,7 +533,8 @@ def enumerate_transitions(
 
     Writes rows of `out_states` [M, STATE_SIZE], `out_probs` [M] and `out_events` [M]
     (the events of the first outcome that led there) and returns the count used.
-    M must be at least `max_outcomes(n)`. Zero-probability outcomes are left out.
+    M must be at least `max_outcomes(n)`. Zero-probability outcomes are left out. Under
+    the bursty planner model the regime's switch is one more independent outcome.
     """
     n = belt_length(p)
     h_failed = np.empty(n + 1, dtype=np.int64)
@@ -488,28 +552,33 @@ def enumerate_transitions(
                 p_a = arrival_prob(s, arrived, arrival, p)
                 if p_a <= 0.0:
                     continue
-                prob = h_prob[i] * r_prob[j] * p_a
-                ev = apply_outcome(
-                    s,
-                    scratch,
-                    robot_action,
-                    human_action,
-                    h_failed[i] == 1,
-                    h_dest[i],
-                    r_dest[j],
-                    arrived,
-                    p,
-                )
-                slot = count
-                for k in range(count):
-                    if row_equals(out_states, k, scratch):
-                        slot = k
-                        break
-                if slot == count:
-                    out_states[count, :] = scratch
-                    out_probs[count] = prob
-                    out_events[count] = ev
-                    count += 1
-                else:
-                    out_probs[slot] += prob
+                for switched in range(2):
+                    p_r = regime_prob(s, switched, p)
+                    if p_r <= 0.0:
+                        continue
+                    prob = h_prob[i] * r_prob[j] * p_a * p_r
+                    ev = apply_outcome(
+                        s,
+                        scratch,
+                        robot_action,
+                        human_action,
+                        h_failed[i] == 1,
+                        h_dest[i],
+                        r_dest[j],
+                        arrived,
+                        p,
+                    )
+                    switch_regime(scratch, switched == 1)
+                    slot = count
+                    for k in range(count):
+                        if row_equals(out_states, k, scratch):
+                            slot = k
+                            break
+                    if slot == count:
+                        out_states[count, :] = scratch
+                        out_probs[count] = prob
+                        out_events[count] = ev
+                        count += 1
+                    else:
+                        out_probs[slot] += prob
     return count

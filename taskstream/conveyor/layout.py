@@ -30,7 +30,9 @@ TIME_STEP = 9
 # fatigued fractions as float64 bits (the resting fraction is 1 - active - fatigued).
 HUMAN_ACTIVE = 10
 HUMAN_FATIGUED = 11
-STATE_SIZE = 12
+# The bursty planner model (arrivals/bursty.py): the regime of the next step, 0 calm, 1 busy.
+REGIME = 12
+STATE_SIZE = 13
 
 
 @intrinsic

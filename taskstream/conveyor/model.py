@@ -63,6 +63,8 @@ class ConveyorModel:
         self.action_names = action_names(self.n)
         self.fractions = self.config.human.FRACTIONS
         """Whether states carry the human model's muscle fractions."""
+        self.regime = self.config.has_regime
+        """Whether states carry the bursty planner model's regime."""
 
     def __repr__(self) -> str:
         return f"ConveyorModel({self.config!r})"
@@ -80,14 +82,17 @@ class ConveyorModel:
         return encode(state, self.n)
 
     def decode(self, row: np.ndarray) -> ConveyorState:
-        return decode(row, self.n, fractions=self.fractions)
+        return decode(row, self.n, fractions=self.fractions, regime=self.regime)
 
     def state_from_dict(self, data: dict) -> ConveyorState:
         return ConveyorState.from_dict(data, self.config)
 
     # --- the MDP ---------------------------------------------------------------------
     def initial_state(self) -> ConveyorState:
-        return ConveyorState.initial(self.n, self.config.start, fractions=self.fractions)
+        regime = self.config.planner_arrivals.start_regime() if self.regime else None
+        return ConveyorState.initial(
+            self.n, self.config.start, fractions=self.fractions, regime=regime
+        )
 
     def reward(self, next_state: ConveyorState) -> float:
         """docs/scenario.md's reward of the step that led to `next_state`."""
@@ -100,7 +105,8 @@ class ConveyorModel:
         """The exact distribution of one step: (probability, next_state, reward) triples.
 
         Equal next states are merged and the probabilities sum to 1. With `arrival`
-        None a box arrives with probability p_arrival; 0 or 1 fixes it.
+        None a box arrives as the planner's model says (p_arrival by default); 0 or 1
+        fixes it. Under the bursty model the regime's switch is drawn either way.
         """
         s = self.encode(state)
         ra, ha = self.action_index(robot_action), self.action_index(human_action)

@@ -8,7 +8,8 @@ The vector is laid out as
 
     [ the N_PARAMS fixed slots | the planner's arrival table (L) | the human model's block ]
 
-The arrival table is there only when the planner believes a schedule (L > 0); the
+The arrival table is there only when the planner believes a schedule (L > 0) or the
+bursty process (P_ARRIVAL_STEPS = ARRIVAL_BURSTY: the table is its four parameters); the
 human block only for a model other than the paper's (`humans.base.human_block`): the
 default configuration's vector is the N_PARAMS fixed slots alone, as it always was.
 """
@@ -34,7 +35,15 @@ P_ROBOT_INVALID = 16
 P_COLLISION_TO = 17
 # The planner's arrival schedule: 0 = Bernoulli(P_ARRIVAL) every step; L > 0 = the
 # probability of step t is p[P_ARRIVAL_TABLE + min(t, L) - 1], the last entry holding.
+# ARRIVAL_BURSTY = the bursty model: the table holds BURSTY_TABLE entries, the calm and
+# busy rates and the switching probabilities to_busy and to_calm, and the state's REGIME
+# column picks the rate (layout.py).
 P_ARRIVAL_STEPS = 18
 N_PARAMS = 19
+ARRIVAL_BURSTY = -1
+BURSTY_TABLE = 4
+#: Offsets in the bursty model's table: the regime r's rate at r, its switching
+#: probability at BURSTY_SWITCH + r (calm -> busy, busy -> calm).
+BURSTY_SWITCH = 2
 #: Where the planner's per-step table starts (the vector is N_PARAMS + L long).
 P_ARRIVAL_TABLE = N_PARAMS

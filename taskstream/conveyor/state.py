@@ -24,6 +24,7 @@ from .layout import (
     HUMAN_TIREDNESS,
     MISSED,
     PACKED,
+    REGIME,
     ROBOT_HAS_BOX,
     ROBOT_POS,
     STATE_SIZE,
@@ -76,27 +77,36 @@ class ConveyorState:
     missed: int = 0
     time_step: int = 0
     """Steps taken so far."""
+    regime: int | None = None
+    """The bursty planner model's regime of the next step, 0 calm or 1 busy (None under
+    any other planner model)."""
 
     @property
     def n(self) -> int:
         return len(self.belt)
 
     @classmethod
-    def initial(cls, n: int, start: str = "homes", *, fractions: bool = False) -> ConveyorState:
+    def initial(
+        cls, n: int, start: str = "homes", *, fractions: bool = False, regime: int | None = None
+    ) -> ConveyorState:
         """The state a trial starts in under the `start` rule (a `ConveyorConfig` field);
-        with `fractions` (a human model that keeps them) all muscle at rest."""
+        with `fractions` (a human model that keeps them) all muscle at rest; `regime` the
+        bursty planner model's first regime (None without that model)."""
         rested = {"active": 0.0, "fatigued": 0.0} if fractions else {}
         if start == "homes":
-            return cls(belt=(0,) * n, human=HumanState(**rested))
+            return cls(belt=(0,) * n, human=HumanState(**rested), regime=regime)
         if start == "belt_and_rest":
             return cls(
-                belt=(0,) * n, human=HumanState(pos=0, **rested), robot=RobotState(pos="rest")
+                belt=(0,) * n,
+                human=HumanState(pos=0, **rested),
+                robot=RobotState(pos="rest"),
+                regime=regime,
             )
         raise ValueError(f"start: got {start!r}; allowed: 'homes', 'belt_and_rest'")
 
     def to_dict(self) -> dict:
         """The JSON object; `human.active` and `human.fatigued` only where the human
-        model keeps them."""
+        model keeps them, `regime` only under the bursty planner model."""
         human = {
             "pos": self.human.pos,
             "has_box": self.human.has_box,
@@ -106,7 +116,7 @@ class ConveyorState:
         if self.human.active is not None:
             human["active"] = self.human.active
             human["fatigued"] = self.human.fatigued
-        return {
+        data = {
             "time_step": self.time_step,
             "belt": list(self.belt),
             "packed": self.packed,
@@ -114,6 +124,9 @@ class ConveyorState:
             "human": human,
             "robot": {"pos": self.robot.pos, "has_box": self.robot.has_box},
         }
+        if self.regime is not None:
+            data["regime"] = self.regime
+        return data
 
     @classmethod
     def from_dict(cls, data: dict, config: ConveyorConfig | None = None) -> ConveyorState:
@@ -121,7 +134,10 @@ class ConveyorState:
 
         Without `config`, the belt's length sets n and the other limits are docs/scenario.md's.
         """
-        _expect_keys("state", data, {"time_step", "belt", "packed", "missed", "human", "robot"})
+        keys = {"time_step", "belt", "packed", "missed", "human", "robot"}
+        if config is not None and config.has_regime:
+            keys.add("regime")
+        _expect_keys("state", data, keys)
         belt = data["belt"]
         if not isinstance(belt, (list, tuple)) or not all(b in (0, 1) for b in belt) or not belt:
             raise ValueError(f"belt: got {belt!r}; allowed: a non-empty list of 0/1")
@@ -149,6 +165,7 @@ class ConveyorState:
             packed=data["packed"],
             missed=data["missed"],
             time_step=data["time_step"],
+            regime=data.get("regime"),
         )
         validate_state(state, config)
         check_history(state, config)
@@ -267,6 +284,19 @@ def validate_state(state: ConveyorState, config: ConveyorConfig) -> None:
     if not _is_int(since) or since < 0:
         raise ValueError(f"human.time_since_rest: got {since!r}; allowed: an integer >= 0")
     _validate_fractions(state.human, config)
+    _validate_regime(state.regime, config)
+
+
+def _validate_regime(regime, config: ConveyorConfig) -> None:
+    if not config.has_regime:
+        if regime is not None:
+            raise ValueError(
+                f"regime: got {regime!r}; allowed: none (only the bursty planner model keeps "
+                "a regime)"
+            )
+        return
+    if not _is_int(regime) or regime not in (0, 1):
+        raise ValueError(f"regime: got {regime!r}; allowed: 0 (calm) or 1 (busy)")
 
 
 #: How far a given tiredness may be from the one its count implies: a value typed to
@@ -354,11 +384,16 @@ def encode(state: ConveyorState, n: int) -> np.ndarray:
     if state.human.active is not None:
         s.view(np.float64)[HUMAN_ACTIVE] = float(state.human.active)
         s.view(np.float64)[HUMAN_FATIGUED] = float(state.human.fatigued)
+    if state.regime is not None:
+        s[REGIME] = state.regime
     return s
 
 
-def decode(s: np.ndarray, n: int, *, fractions: bool = False) -> ConveyorState:
-    """The friendly state for a kernel row; `fractions`: the human model keeps them."""
+def decode(
+    s: np.ndarray, n: int, *, fractions: bool = False, regime: bool = False
+) -> ConveyorState:
+    """The friendly state for a kernel row; `fractions`: the human model keeps them;
+    `regime`: the planner model is bursty."""
     belt = int(s[BELT])
     reals = s.view(np.float64)
     return ConveyorState(
@@ -375,6 +410,7 @@ def decode(s: np.ndarray, n: int, *, fractions: bool = False) -> ConveyorState:
         packed=int(s[PACKED]),
         missed=int(s[MISSED]),
         time_step=int(s[TIME_STEP]),
+        regime=int(s[REGIME]) if regime else None,
     )
 
 

@@ -95,6 +95,16 @@ def check_finite_human(config: ConveyorConfig) -> None:
         )
 
 
+def check_no_regime(config: ConveyorConfig) -> None:
+    """Refuse the bursty planner model: its regime is not in the solver's index yet."""
+    if config.has_regime:
+        raise ValueError(
+            f"planner_arrivals: got {config.planner_arrivals.describe()}; allowed: for the "
+            "exact solve, bernoulli or a schedule (the bursty model's regime is not in the "
+            "solver's state)"
+        )
+
+
 def build_space(config: ConveyorConfig) -> StateSpace:
     """Number the (time_since_rest, tiredness) pairs the human can reach within the horizon.
 
@@ -104,6 +114,7 @@ def build_space(config: ConveyorConfig) -> StateSpace:
     three-compartment muscle fractions) is refused in one line.
     """
     check_finite_human(config)
+    check_no_regime(config)
     n, p = config.n, config.params()
     rest = n + 3
     s = encode(ConveyorState.initial(n, config.start), n)

@@ -400,8 +400,7 @@ class _Checker:
         from ..exact.solve import world_config
 
         try:
-            check_size(config)
-            world_config(config, make_arrivals(arrivals, config.p_arrival))
+            check_size(world_config(config, make_arrivals(arrivals, config.p_arrival)))
         except ValueError as err:
             fail(f"the exact solution does not fit: {err}")
 

@@ -85,10 +85,6 @@ def test_mcts_plans_with_a_schedule_and_stays_reproducible():
 @pytest.mark.parametrize(
     ("spec", "says"),
     [
-        (
-            {"process": "bursty", "calm": 0.3, "busy": 0.9, "to_busy": 0.1, "to_calm": 0.2},
-            "planner_arrivals: the bursty process is not yet a planner model; allowed: bernoulli",
-        ),
         ("paper", "planner_arrivals: a fixed sequence is not a planner model"),
         ([1, 0, 1], "planner_arrivals: a fixed sequence is not a planner model"),
         (1.5, "planner_arrivals.p: got 1.5; allowed: a number from 0 to 1"),

@@ -232,10 +232,6 @@ def test_every_process_and_planner_model_as_scenario_keys(tmp_path):
         ),
         ('arrivals = { process = "recorded", file = "none.csv" }', "arrivals: files: got"),
         (
-            f"planner_arrivals = {BURSTY}",
-            "scenario[0].planner_arrivals: the bursty process is not yet a planner model",
-        ),
-        (
             f"exact = true\narrivals = {BURSTY}",
             "scenario[0].exact: the exact solution does not fit: arrivals: got bursty(",
         ),

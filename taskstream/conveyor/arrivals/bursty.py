@@ -123,10 +123,27 @@ class BurstyArrivals:
             "start": self.start,
         }
 
+    def start_regime(self) -> int:
+        """The regime of a planner model's initial state: step 1's under start "calm" or
+        "busy"; under "stationary" the more likely one (calm on a tie), since a state holds
+        one regime (an episode on this very stream sets the drawn one instead)."""
+        if self.start != "stationary":
+            return BUSY if self.start == "busy" else CALM
+        return BUSY if self.stationary_busy > 0.5 else CALM
+
+    def long_run_rate(self) -> float:
+        """The stationary rate, or the start regime's for a chain that never switches."""
+        if self.to_busy + self.to_calm == 0:
+            return self.busy if self.start_regime() == BUSY else self.calm
+        return self.stationary_rate
+
+    def planner_table(self) -> np.ndarray:
+        """The kernel's table of the bursty planner model (slots.py): the calm and busy
+        rates, then the switching probabilities to_busy and to_calm."""
+        return np.array([self.calm, self.busy, self.to_busy, self.to_calm], dtype=np.float64)
+
     def planner_probabilities(self, horizon: int) -> np.ndarray:
         raise not_a_planner_model(
-            "the bursty process is not yet a planner model",
-            "bernoulli or a schedule (a planner that models the regime needs the regime in "
-            "the state, which the state does not have yet; bernoulli at its stationary rate "
-            f"{self.stationary_rate:.6g} is the nearest model it can take)",
+            "the bursty model has no per-step table: its rate is the state's regime's",
+            "the regime's rate, `kernel.planner_arrival_p`, or `planner_table()`",
         )

@@ -95,8 +95,9 @@ def arrivals_text(spec, p: float = 0.8, *, base_dir: str | Path | None = None) -
 def make_planner_arrivals(spec, p: float = 0.8, horizon: int = 30):
     """The planner's model of arrivals, or None for the default Bernoulli(p_arrival).
 
-    Only processes a planner can believe with today's state are accepted (bernoulli and
-    schedules); the others are refused in one line naming `planner_arrivals`.
+    Only processes a planner can believe with a finite state are accepted (bernoulli,
+    schedules, and bursty, whose regime is a column of the state); the others are refused
+    in one line naming `planner_arrivals`.
     """
     if spec is None or spec == "bernoulli":
         return None
@@ -104,7 +105,8 @@ def make_planner_arrivals(spec, p: float = 0.8, horizon: int = 30):
         spec = float(spec)  # a planner's model cannot be a fixed sequence: 1 means p = 1
     try:
         process = make_arrivals(spec, p)
-        process.planner_probabilities(horizon)
+        if not isinstance(process, BurstyArrivals):
+            process.planner_probabilities(horizon)
     except ValueError as err:
         message = str(err)
         if message.startswith("arrivals"):

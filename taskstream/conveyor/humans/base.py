@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from ..parts import PartRegistry
-from ..slots import N_PARAMS, P_ARRIVAL_STEPS
+from ..slots import ARRIVAL_BURSTY, BURSTY_TABLE, N_PARAMS, P_ARRIVAL_STEPS
 
 #: Human models by the name a table gives under `model`.
 HUMANS = PartRegistry("human", "model")
@@ -39,7 +39,8 @@ PAPER_CODE = 0
 def human_block(p):
     """Where the human block starts in `p`: after the fixed slots and the planner's
     arrival table. The block is [model code, its parameters...]; none for the paper's."""
-    return N_PARAMS + np.int64(p[P_ARRIVAL_STEPS])
+    steps = np.int64(p[P_ARRIVAL_STEPS])
+    return N_PARAMS + (BURSTY_TABLE if steps == ARRIVAL_BURSTY else steps)
 
 
 @njit(cache=True, inline="always")
