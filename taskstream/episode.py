@@ -15,6 +15,8 @@ import numpy as np
 
 from .conveyor import ConveyorModel, ConveyorState, StepInfo, kernel, make_arrivals
 from .conveyor.arrivals import ArrivalProcess
+from .conveyor.arrivals.bursty import BurstyArrivals
+from .conveyor.layout import REGIME
 
 
 @dataclass(frozen=True)
@@ -101,7 +103,13 @@ def run_episode(
         raise TypeError(f"allocator: {allocator!r} has no act(state) method")
     source = make_arrivals(arrivals, model.config.p_arrival)
     arrivals_rng, outcomes_rng, allocator_seed = trial_streams(seed)
-    arrival_bits = source.draw(horizon, arrivals_rng, trial=trial)
+    regimes = None
+    if model.config.has_regime and isinstance(source, BurstyArrivals):
+        # A planner that models the bursty stream sees the stream's own regime of the
+        # step to come (the same draws as `draw`, so the arrivals are unchanged).
+        arrival_bits, regimes = source.draw_with_regimes(horizon, arrivals_rng)
+    else:
+        arrival_bits = source.draw(horizon, arrivals_rng, trial=trial)
     if callable(getattr(allocator, "reset", None)):
         allocator.reset(allocator_seed)
 
@@ -117,6 +125,9 @@ def run_episode(
     thinking = 0.0
     rest = model.n + 3
     for t in range(horizon):
+        if regimes is not None and s[REGIME] != regimes[t]:
+            s[REGIME] = regimes[t]
+            state = model.decode(s)
         packed_before_last = state.packed
         tic = time.perf_counter()
         joint = allocator.act(state)

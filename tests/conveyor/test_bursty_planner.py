@@ -150,3 +150,27 @@ def test_default_parameters_and_states_are_as_before():
 def test_the_exact_solve_refuses_the_bursty_model_in_one_line():
     with pytest.raises(ValueError, match=r"^planner_arrivals: got bursty\(.*not in the solver's"):
         solve(ConveyorConfig(n=1, horizon=2, planner_arrivals=BURSTY))
+
+
+def test_a_trial_on_the_bursty_stream_shows_the_planner_the_streams_regime():
+    import taskstream as ts
+
+    """Each decision's state carries the regime the stream is in for the step to come,
+    and the arrivals are the stream's own (the same draws as without a planner model)."""
+    from taskstream.episode import trial_streams
+
+    bursty = dict(process="bursty", calm=0.3, busy=0.95, to_busy=0.1, to_calm=0.2)
+    model = ts.ConveyorModel(ts.ConveyorConfig(n=3, planner_arrivals=bursty))
+    seen = []
+
+    class Rests:
+        def act(self, state):
+            seen.append(state.regime)
+            return "rest", "rest"
+
+    record = ts.run_episode(model, Rests(), bursty, seed=3)
+    bits, regimes = ts.make_arrivals(bursty, 0.8).draw_with_regimes(30, trial_streams(3)[0])
+    assert seen == list(regimes)
+    assert record.arrived == int(bits.sum())
+    plain = ts.run_episode(ts.ConveyorModel(ts.ConveyorConfig(n=3)), Rests(), bursty, seed=3)
+    assert plain.arrived == record.arrived
