@@ -21,6 +21,7 @@ import numpy as np
 from ..conveyor import ConveyorModel, ConveyorState
 from . import joint_search as js
 from .base import Allocator
+from .checks import check_budget, is_int, is_real
 from .joint_table import JointTable
 from .rules import SPEC_HEURISTIC, RuleSettings
 
@@ -30,14 +31,6 @@ BACKUPS = {"mean": js.BACKUP_MEAN, "max": js.BACKUP_MAX}
 ARMS = {"useful": js.ARMS_USEFUL, "legal": js.ARMS_LEGAL, "all": js.ARMS_ALL}
 #: A timed search reads the clock at least this often (seconds of iterations a chunk).
 CHUNK_SECONDS = 0.001
-
-
-def _is_int(value) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
-
-
-def _is_real(value) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
@@ -68,29 +61,20 @@ class JointConfig:
     workers: int = 1
 
     def __post_init__(self) -> None:
-        if self.iterations is None and self.time_limit is None:
-            raise ValueError("iterations / time_limit: give one of them (a budget per decision)")
-        if self.iterations is not None and self.time_limit is not None:
-            raise ValueError("iterations / time_limit: give only one of them")
-        if self.iterations is not None and not (_is_int(self.iterations) and self.iterations >= 1):
-            raise ValueError(f"iterations: got {self.iterations!r}; allowed: an integer >= 1")
-        if self.time_limit is not None and not (
-            _is_real(self.time_limit) and 0 < self.time_limit < math.inf
-        ):
-            raise ValueError(f"time_limit: got {self.time_limit!r}; allowed: seconds > 0")
-        if not (_is_real(self.exploration) and 0 <= self.exploration < math.inf):
+        check_budget(self.iterations, self.time_limit)
+        if not (is_real(self.exploration) and 0 <= self.exploration < math.inf):
             raise ValueError(f"exploration: got {self.exploration!r}; allowed: a number >= 0")
-        if not (_is_real(self.min_range) and 0 < self.min_range < math.inf):
+        if not (is_real(self.min_range) and 0 < self.min_range < math.inf):
             raise ValueError(f"min_range: got {self.min_range!r}; allowed: a number > 0")
-        if not (_is_real(self.discount) and 0 <= self.discount <= 1):
+        if not (is_real(self.discount) and 0 <= self.discount <= 1):
             raise ValueError(f"discount: got {self.discount!r}; allowed: a number from 0 to 1")
-        if not (_is_real(self.outcomes) and 0 <= self.outcomes < math.inf):
+        if not (is_real(self.outcomes) and 0 <= self.outcomes < math.inf):
             raise ValueError(f"outcomes: got {self.outcomes!r}; allowed: 0 (off) or a number > 0")
-        if not (_is_real(self.outcome_power) and 0 < self.outcome_power <= 1):
+        if not (is_real(self.outcome_power) and 0 < self.outcome_power <= 1):
             raise ValueError(
                 f"outcome_power: got {self.outcome_power!r}; allowed: a number in (0, 1]"
             )
-        if not (_is_int(self.max_visits) and self.max_visits >= 1):
+        if not (is_int(self.max_visits) and self.max_visits >= 1):
             raise ValueError(f"max_visits: got {self.max_visits!r}; allowed: an integer >= 1")
         for name, allowed in (("backup", BACKUPS), ("selection", SELECTIONS)):
             if getattr(self, name) not in allowed:
@@ -102,7 +86,7 @@ class JointConfig:
                 raise ValueError(f"{name}: got {getattr(self, name)!r}; allowed: true or false")
         for name in ("prior_weight", "fpu"):
             value = getattr(self, name)
-            if not (_is_real(value) and 0 <= value <= 1):
+            if not (is_real(value) and 0 <= value <= 1):
                 raise ValueError(f"{name}: got {value!r}; allowed: a number from 0 to 1")
         if self.rollout not in ROLLOUTS:
             raise ValueError(
@@ -110,17 +94,17 @@ class JointConfig:
             )
         if self.arms not in ARMS:
             raise ValueError(f"arms: got {self.arms!r}; allowed: {', '.join(map(repr, ARMS))}")
-        if not (_is_int(self.rollout_depth) and self.rollout_depth >= 0):
+        if not (is_int(self.rollout_depth) and self.rollout_depth >= 0):
             raise ValueError(f"rollout_depth: got {self.rollout_depth!r}; allowed: an integer >= 0")
-        if not _is_real(self.rest_threshold):
+        if not is_real(self.rest_threshold):
             raise ValueError(f"rest_threshold: got {self.rest_threshold!r}; allowed: a number")
-        if not (_is_int(self.rest_stop) and self.rest_stop >= 0):
+        if not (is_int(self.rest_stop) and self.rest_stop >= 0):
             raise ValueError(f"rest_stop: got {self.rest_stop!r}; allowed: an integer >= 0")
-        if not (_is_int(self.workers) and 1 <= self.workers <= 64):
+        if not (is_int(self.workers) and 1 <= self.workers <= 64):
             raise ValueError(f"workers: got {self.workers!r}; allowed: an integer from 1 to 64")
         if not isinstance(self.reuse, (bool, np.bool_)):
             raise ValueError(f"reuse: got {self.reuse!r}; allowed: true or false")
-        if not (_is_real(self.max_memory_mb) and 1 <= self.max_memory_mb < math.inf):
+        if not (is_real(self.max_memory_mb) and 1 <= self.max_memory_mb < math.inf):
             raise ValueError(
                 f"max_memory_mb: got {self.max_memory_mb!r}; allowed: a number of MiB >= 1"
             )

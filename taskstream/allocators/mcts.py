@@ -24,6 +24,7 @@ import numpy as np
 from ..conveyor import ConveyorModel, ConveyorState
 from . import mcts_search as search
 from .base import Allocator
+from .checks import check_budget, is_int, is_real
 from .heuristic import RULE_OPTION_HELP
 from .mcts_search import best_root_action, init_tree, run_iterations
 from .mcts_tree import SearchTree
@@ -65,37 +66,28 @@ class MctsConfig:
             raise ValueError(
                 f"rollout: got {self.rollout!r}; allowed: {', '.join(repr(r) for r in ROLLOUTS)}"
             )
-        if self.iterations is None and self.time_limit is None:
-            raise ValueError("iterations / time_limit: give one of them (a budget per decision)")
-        if self.iterations is not None and self.time_limit is not None:
-            raise ValueError("iterations / time_limit: give only one of them")
-        if self.iterations is not None and not (_is_int(self.iterations) and self.iterations >= 1):
-            raise ValueError(f"iterations: got {self.iterations!r}; allowed: an integer >= 1")
-        if self.time_limit is not None and not (
-            _is_real(self.time_limit) and 0 < self.time_limit < math.inf
-        ):
-            raise ValueError(f"time_limit: got {self.time_limit!r}; allowed: seconds > 0")
-        if not (_is_real(self.exploration) and self.exploration >= 0):
+        check_budget(self.iterations, self.time_limit)
+        if not (is_real(self.exploration) and self.exploration >= 0):
             raise ValueError(f"exploration: got {self.exploration!r}; allowed: a number >= 0")
-        if not (_is_int(self.max_depth) and self.max_depth >= 1):
+        if not (is_int(self.max_depth) and self.max_depth >= 1):
             raise ValueError(f"max_depth: got {self.max_depth!r}; allowed: an integer >= 1")
-        if not (_is_real(self.discount) and 0 <= self.discount <= 1):
+        if not (is_real(self.discount) and 0 <= self.discount <= 1):
             raise ValueError(f"discount: got {self.discount!r}; allowed: a number from 0 to 1")
-        if not (_is_int(self.rollout_depth) and self.rollout_depth >= 0):
+        if not (is_int(self.rollout_depth) and self.rollout_depth >= 0):
             raise ValueError(f"rollout_depth: got {self.rollout_depth!r}; allowed: an integer >= 0")
         if self.expand_first not in EXPANSIONS:
             raise ValueError(
                 f"expand_first: got {self.expand_first!r}; allowed: "
                 f"{', '.join(repr(e) for e in EXPANSIONS)}"
             )
-        if not (_is_real(self.widening) and 0 <= self.widening <= 1):
+        if not (is_real(self.widening) and 0 <= self.widening <= 1):
             raise ValueError(
                 f"widening: got {self.widening!r}; allowed: a number from 0 (plain UCB1) to 1"
             )
         for name in ("legal_only", "root_reward"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise ValueError(f"{name}: got {getattr(self, name)!r}; allowed: true or false")
-        if not (_is_real(self.unpulled_floor) and 0 <= self.unpulled_floor < math.inf):
+        if not (is_real(self.unpulled_floor) and 0 <= self.unpulled_floor < math.inf):
             raise ValueError(
                 f"unpulled_floor: got {self.unpulled_floor!r}; allowed: 0 (every arm tried "
                 "first) or a number > 0"
@@ -104,7 +96,7 @@ class MctsConfig:
             raise ValueError(
                 f"decision: got {self.decision!r}; allowed: {', '.join(repr(d) for d in DECISIONS)}"
             )
-        if not _is_real(self.rest_threshold):
+        if not is_real(self.rest_threshold):
             raise ValueError(f"rest_threshold: got {self.rest_threshold!r}; allowed: a number")
         self.rollout_rule()  # checks the rollout policy's options
 
@@ -138,14 +130,6 @@ class MctsConfig:
     @property
     def floored(self) -> bool:
         return self.unpulled_floor > 0
-
-
-def _is_int(value) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
-
-
-def _is_real(value) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
