@@ -61,11 +61,16 @@ def main() -> None:
     print(f"{'search':<28} {'budget':>7} {'decisions':>9} {'p50':>8} {'p99':>8} {'p99.9':>8} "
           f"{'max':>8}   (ms past the budget)")  # fmt: skip
     variants = {
-        "mcts, heuristic rollouts": {"rollout": "heuristic"},
-        "mcts, heuristic, widened": {"rollout": "heuristic", "widening": 0.7, "exploration": 1.5},
+        "mcts, heuristic rollouts": ("mcts", {"rollout": "heuristic"}),
+        "mcts, heuristic, widened": (
+            "mcts",
+            {"rollout": "heuristic", "widening": 0.7, "exploration": 1.5},
+        ),
+        "joint search": ("joint", {}),
+        "joint search, 2 workers": ("joint", {"workers": 2}),
     }
-    for label, options in variants.items():
-        allocator = ts.make_allocator("mcts", model, seed=0, time_limit=args.budget, **options)
+    for label, (name, options) in variants.items():
+        allocator = ts.make_allocator(name, model, seed=0, time_limit=args.budget, **options)
         late = overshoots(model, allocator, args.decisions, args.budget) * 1000
         q = np.percentile(late, [50, 99, 99.9])
         print(

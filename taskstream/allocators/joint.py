@@ -158,12 +158,14 @@ class _Worker:
     same root at once on their own tables (root parallelism), each in its own thread:
     the compiled loop releases the GIL."""
 
-    def __init__(self, allocator: JointAllocator, seed: np.random.SeedSequence) -> None:
+    def __init__(
+        self, allocator: JointAllocator, seed: np.random.SeedSequence, capacity: int = 0
+    ) -> None:
         self.owner = allocator
         self.rng = np.random.default_rng(seed)
         self.salt = int(self.rng.integers(0, 2**62))
         """Seeds the hashed outcomes and scenarios (`outcomes`, `common`)."""
-        capacity = 4 * (allocator.settings.iterations or 4096)
+        capacity = max(capacity, 4 * (allocator.settings.iterations or 4096))
         self.table = JointTable(allocator.model.n_actions, min(capacity, allocator.max_nodes))
         self.root = 0
         self.done = 0
@@ -308,6 +310,7 @@ class JointAllocator(Allocator):
         worker.prepare(self.model.encode(self.model.initial_state()))
         worker.run(2)
         t = worker.table
+        t.grow(2 * t.capacity)  # compiles the rehash, which only a growing table calls
         js.best_joint(
             worker.root, t.prior, t.arm_visits, t.arm_value, t.arm_block, t.block_visits,
             t.block_value,
@@ -323,7 +326,12 @@ class JointAllocator(Allocator):
         seeds = np.random.SeedSequence(int(self.rng.integers(0, 2**63))).spawn(
             self.settings.workers
         )
-        self.workers = [_Worker(self, s) for s in seeds]
+        # Tables start as large as the last trial's grew, so that a trial does not
+        # spend its decisions' budgets growing them again.
+        hint = max((w.table.capacity for w in getattr(self, "workers", ())), default=0)
+        self.workers = [_Worker(self, s, hint) for s in seeds]
+        if len(self.workers) > 1 and self._pool is None:
+            self._pool = ThreadPoolExecutor(len(self.workers), thread_name_prefix="joint")
         self.decisions = 0
         """Decisions since the last reset."""
         self.iterations_done = 0
