@@ -24,12 +24,11 @@ from taskstream.conveyor import (
     ConveyorConfig,
     ConveyorModel,
     ConveyorState,
-    HumanState,
-    RobotState,
     kernel,
 )
 from taskstream.conveyor.layout import MISSED, PACKED, TIME_STEP
 from taskstream.conveyor.masks import HUMAN, ROBOT, action_masks, is_legal
+from tests.conveyor.test_sampler import CASES as SAMPLER_CASES
 
 #: A chi-square test passes if its p-value exceeds this (as tests/conveyor/test_sampler.py).
 SIGNIFICANCE = 1e-4
@@ -434,31 +433,9 @@ def test_all_arms_tries_useless_actions_too():
 
 # --- 7. hashed outcomes -------------------------------------------------------------------
 
-OUTCOME_CASES = [
-    (
-        ConveyorConfig(n=5, lr_bias=4),
-        ConveyorState(
-            belt=(1, 1, 0, 1, 1),
-            human=HumanState(pos=3, has_box=False, tiredness=3.2, time_since_rest=8),
-            robot=RobotState(pos=4, has_box=False),
-            time_step=8,
-        ),
-        "goto_3",
-        "pickup",
-    ),
-    (
-        ConveyorConfig(n=3, p_arrival=0.3, robot_accuracy=0.6, human_follow_prob=0.2),
-        ConveyorState(
-            belt=(1, 0, 1),
-            human=HumanState(pos="drop", has_box=True, tiredness=4.0, time_since_rest=40),
-            robot=RobotState(pos=1, has_box=True),
-            packed=2,
-            time_step=12,
-        ),
-        "goto_drop",
-        "goto_1",
-    ),
-]
+# Two of the sampler's own cases (tests/conveyor/test_sampler.py): a tired human picking
+# up near its bias, and a robot's goto under low accuracy.
+OUTCOME_CASES = SAMPLER_CASES[1:3]
 
 
 def _chi_square(model, state, ra, ha, successor_rows):
