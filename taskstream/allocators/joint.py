@@ -309,12 +309,7 @@ class JointAllocator(Allocator):
         worker = _Worker(self, np.random.SeedSequence(0))
         worker.prepare(self.model.encode(self.model.initial_state()))
         worker.run(2)
-        t = worker.table
-        t.grow(2 * t.capacity)  # compiles the rehash, which only a growing table calls
-        js.best_joint(
-            worker.root, t.prior, t.arm_visits, t.arm_value, t.arm_block, t.block_visits,
-            t.block_value,
-        )  # fmt: skip
+        worker.table.grow(2 * worker.table.capacity)  # compiles the rehash, only growth calls it
 
     def __repr__(self) -> str:
         s = self.settings

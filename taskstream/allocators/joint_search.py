@@ -353,7 +353,6 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
     path_robots = np.empty(horizon + 1, dtype=np.int64)
     path_rewards = np.empty(horizon + 1, dtype=np.float64)
     cur = np.empty(STATE_SIZE, dtype=np.int64)
-    made = 0
     walked = 0
     widen = opts[J_OUTCOMES]
     power = opts[J_OUTCOME_POWER]
@@ -404,7 +403,6 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
                     child = _new_node(keys, index, slot, counts, node_visits, prior, arm_visits,
                                       arm_value, arm_block, cur, p, rule, rng)  # fmt: skip
                     node_visits[child] += 1
-                    made += 1
                 leaf = rollout(cur, p, opts, rule, tail, scenario, rng)
                 break
             node = child
@@ -427,31 +425,3 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
                 if best > -np.inf:
                     value = best
     return walked
-
-
-@njit(cache=True, inline="always")
-def _most_visited(visits, values):
-    best = NONE
-    for a in range(visits.shape[0]):
-        if visits[a] == 0:
-            continue
-        if (
-            best == NONE
-            or visits[a] > visits[best]
-            or (visits[a] == visits[best] and values[a] / visits[a] > values[best] / visits[best])
-        ):
-            best = a
-    return best
-
-
-@njit(cache=True)
-def best_joint(root, prior, arm_visits, arm_value, arm_block, block_visits, block_value):
-    """(robot, human) the search plays: the root's most visited human arm, then the most
-    visited robot arm of its block (ties: the higher mean); the rule's action if the
-    root was never expanded."""
-    human = _most_visited(arm_visits[root], arm_value[root])
-    if human == NONE:
-        return prior[root, 0], prior[root, 1]
-    block = arm_block[root, human]
-    robot = _most_visited(block_visits[block], block_value[block])
-    return robot, human
