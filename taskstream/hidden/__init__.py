@@ -4,14 +4,14 @@
 exact filter over the types (docs/hidden-human.md).
 """
 
-from .belief import BeliefFilter, ImpossibleObservation
+from .belief import BeliefFilter, ImpossibleObservationError
 from .observation import HIDDEN_COLUMNS, Observation, visible_row
 from .prior import Trait, TraitPrior
 
 __all__ = [
     "HIDDEN_COLUMNS",
     "BeliefFilter",
-    "ImpossibleObservation",
+    "ImpossibleObservationError",
     "Observation",
     "Trait",
     "TraitPrior",

@@ -69,7 +69,7 @@ def update_types(states, params, weights, robot_action, human_action, seen, out_
     return total
 
 
-class ImpossibleObservation(ValueError):
+class ImpossibleObservationError(ValueError):
     """No type of the prior can produce what was seen."""
 
 
@@ -133,7 +133,7 @@ class BeliefFilter:
                 "is not determined by what is seen; the exact filter needs one that is"
             )
         if not total > 0.0:
-            raise ImpossibleObservation(
+            raise ImpossibleObservationError(
                 f"observation at step {observation.time_step}: no type of the prior "
                 f"({self.prior.describe()}) can produce it after the joint action "
                 f"({observation.last_robot_action}, {observation.last_human_action})"

@@ -28,13 +28,13 @@ HIDDEN_COLUMNS = (HUMAN_TIREDNESS, HUMAN_ACTIVE, HUMAN_FATIGUED)
 
 @njit(cache=True, inline="always")
 def is_hidden(column):
-    return column == HUMAN_TIREDNESS or column == HUMAN_ACTIVE or column == HUMAN_FATIGUED
+    return column == HUMAN_TIREDNESS or column == HUMAN_ACTIVE or column == HUMAN_FATIGUED  # noqa: SIM109 (compiled)
 
 
 @njit(cache=True)
 def visible_equal(a, b):
     """Whether two state rows look the same to the robot."""
-    for i in range(a.shape[0]):
+    for i in range(a.shape[0]):  # noqa: SIM110 (numba compiles the loop, not all())
         if not is_hidden(i) and a[i] != b[i]:
             return False
     return True
@@ -85,10 +85,16 @@ class Observation:
         """What the robot sees of `state`, reached from `previous` by `joint` (robot,
         human), or at a trial's start when both are None."""
         if (previous is None) != (joint is None):
-            raise ValueError("observation: give both the previous state and the joint action, or neither")
-        robot, human = (None, None) if joint is None else (
-            model.action_name(joint[0]),
-            model.action_name(joint[1]),
+            raise ValueError(
+                "observation: give both the previous state and the joint action, or neither"
+            )
+        robot, human = (
+            (None, None)
+            if joint is None
+            else (
+                model.action_name(joint[0]),
+                model.action_name(joint[1]),
+            )
         )
         no_effect = False if joint is None else _no_effect(model, previous, state, human)
         return cls(
@@ -130,14 +136,17 @@ class Observation:
         """The visible state row the compiled filter compares with (hidden columns 0);
         checks the observation against the scenario, naming the field at fault."""
         if self.n != model.n:
-            raise ValueError(f"observation.belt: got {self.n} cells; allowed: exactly n = {model.n}")
+            raise ValueError(
+                f"observation.belt: got {self.n} cells; allowed: exactly n = {model.n}"
+            )
         return visible_row(model.encode(self.as_state(model)))
 
     def last_joint(self, model: ConveyorModel) -> tuple[int, int] | None:
         """The joint action (robot, human) as indices, None at a trial's start."""
         if self.last_robot_action is None or self.last_human_action is None:
             return None
-        return model.action_index(self.last_robot_action), model.action_index(self.last_human_action)
+        robot, human = self.last_robot_action, self.last_human_action
+        return model.action_index(robot), model.action_index(human)
 
     def to_dict(self) -> dict:
         return {
@@ -158,7 +167,9 @@ class Observation:
         }
 
 
-def _no_effect(model: ConveyorModel, before: ConveyorState, after: ConveyorState, action: str) -> bool:
+def _no_effect(
+    model: ConveyorModel, before: ConveyorState, after: ConveyorState, action: str
+) -> bool:
     """Whether the human's `action` from `before` visibly did nothing in `after`."""
     n = model.n
     pos = location_index(before.human.pos, n)

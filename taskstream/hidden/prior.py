@@ -155,7 +155,7 @@ def _same(a, b) -> bool:
 
 def _trait(name: str, spec, config: ConveyorConfig) -> Trait:
     """One trait from its TOML value: "cells" (lr_bias), a list, or {values, weights}."""
-    allowed = 'a non-empty list of values, {values = [...], weights = [...]}'
+    allowed = "a non-empty list of values, {values = [...], weights = [...]}"
     if name == "lr_bias":
         allowed += ', or "cells" (every belt cell)'
     if spec == "cells" and name == "lr_bias":
