@@ -17,6 +17,7 @@ from .conveyor import ConveyorModel, ConveyorState, StepInfo, kernel, make_arriv
 from .conveyor.arrivals import ArrivalProcess
 from .conveyor.arrivals.bursty import BurstyArrivals
 from .conveyor.layout import REGIME
+from .hidden import BeliefFilter, Observation, TraitPrior
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,11 @@ class TrialRecord:
     """Mean wall time of one allocator decision."""
     deliveries: tuple[int, ...] = ()
     """Boxes delivered at each step, step 1 first."""
+    true_type_belief: tuple[float, ...] = ()
+    """With a hidden human (`run_episode(prior=...)`): the exact posterior probability of
+    the human's true type after each step's observation, step 1 first (the prior's before
+    any is `prior_of_true_type`)."""
+    prior_of_true_type: float | None = None
     trace: tuple[TraceStep, ...] | None = field(default=None, repr=False)
 
     @property
@@ -61,7 +67,8 @@ class TrialRecord:
 
     def metrics(self) -> dict:
         """The numeric metrics as a flat dict (no trace)."""
-        row = {k: v for k, v in asdict(self).items() if k not in ("trace", "deliveries")}
+        skip = ("trace", "deliveries", "true_type_belief", "prior_of_true_type")
+        row = {k: v for k, v in asdict(self).items() if k not in skip}
         row["rests"] = self.rests
         return row
 
@@ -90,11 +97,17 @@ def run_episode(
     trace: bool = False,
     start: ConveyorState | None = None,
     trial: int = 0,
+    prior: TraitPrior | None = None,
 ) -> TrialRecord:
     """Run one trial of `horizon` steps (default: the config's) and return its record.
 
     `trial` is the trial's index, which only a recorded stream uses (trial i runs on
     stream i mod k); the seed alone decides every random draw.
+
+    An allocator with `observes = True` is handed an `Observation` each step instead of
+    the state (the hidden human). With `prior`, the trial's human (`model`'s traits) is
+    one of its types, and the record carries the exact posterior of that type after each
+    step (`true_type_belief`), whatever the allocator.
     """
     horizon = model.config.horizon if horizon is None else horizon
     if not isinstance(horizon, int) or isinstance(horizon, bool) or horizon < 1:
@@ -114,6 +127,15 @@ def run_episode(
         allocator.reset(allocator_seed)
 
     state = model.initial_state() if start is None else start
+    observes = bool(getattr(allocator, "observes", False))
+    seen = Observation.from_state(model, state) if observes or prior is not None else None
+    belief = None
+    if prior is not None:
+        truth = prior.index_of(model.config)
+        belief = BeliefFilter(prior, model.config)
+        belief.reset(seen)
+        prior_of_truth = float(belief.probabilities[truth])
+    true_type_belief = []
     s = model.encode(state)
     nxt = np.empty_like(s)
     params = model.params
@@ -130,7 +152,7 @@ def run_episode(
             state = model.decode(s)
         packed_before_last = state.packed
         tic = time.perf_counter()
-        joint = allocator.act(state)
+        joint = allocator.act(seen if observes else state)
         thinking += time.perf_counter() - tic
         ra, ha = _joint_indices(model, joint, allocator)
         events = kernel.sample_step(s, nxt, ra, ha, params, outcomes_rng, int(arrival_bits[t]))
@@ -144,6 +166,10 @@ def run_episode(
         counts["robot_rests"] += ra == rest
         deliveries.append(info.delivered)
         next_state = model.decode(nxt)
+        if seen is not None:
+            seen = Observation.from_state(model, next_state, state, (ra, ha))
+        if belief is not None:
+            true_type_belief.append(float(belief.update(seen)[truth]))
         if trace:
             steps.append(
                 TraceStep(
@@ -162,6 +188,8 @@ def run_episode(
         decision_seconds=thinking / horizon,
         deliveries=tuple(deliveries),
         trace=tuple(steps) if trace else None,
+        true_type_belief=tuple(true_type_belief),
+        prior_of_true_type=None if prior is None else prior_of_truth,
         **counts,
     )
 

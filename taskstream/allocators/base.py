@@ -4,6 +4,12 @@
 an optional `reset(seed)` called before each trial. `Allocator` is a convenient
 base holding the model and a generator seeded by `reset`; subclassing it is not
 required.
+
+An allocator for the hidden human (docs/hidden-human.md) declares `observes = True`:
+it is given `prior=` (the types it may meet) when built, and `act(observation)` an
+`Observation` (the state without the human's hidden part, and the joint action
+carried out) instead of the state. Every other allocator sees the full state, which in
+a hidden-human trial makes it an oracle.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..conveyor import ConveyorModel, ConveyorState
+from ..hidden import Observation, TraitPrior
 
 JointAction = tuple[int | str, int | str]
 
@@ -39,3 +46,25 @@ class Allocator:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(n={self.model.n})"
+
+
+class ObservingAllocator(Allocator):
+    """Base class of the allocators that see observations: `self.prior` the types the
+    human may be; `model` is the scenario's, whose own traits such an allocator must not
+    use."""
+
+    observes = True
+
+    def __init__(
+        self, model: ConveyorModel, seed: int | None = None, *, prior: TraitPrior | None = None
+    ) -> None:
+        if not isinstance(prior, TraitPrior):
+            raise ValueError(
+                f"prior: got {prior!r}; allowed: a TraitPrior (the scenario's hidden = ... "
+                "table); this allocator plans for a hidden human"
+            )
+        self.prior = prior
+        super().__init__(model, seed)
+
+    def act(self, observation: Observation) -> JointAction:
+        raise NotImplementedError
