@@ -1,10 +1,11 @@
 """Allocators: the interface, and the paper's random, greedy and heuristic policies."""
 
-from .base import Allocator, AllocatorLike
+from .base import Allocator, AllocatorLike, ObservingAllocator
 from .heuristic import GreedyAllocator, HeuristicAllocator
 from .joint import JointAllocator
 from .mcts import MctsAllocator
 from .registry import (
+    allocator_observes,
     allocator_option_help,
     allocator_options,
     allocator_presets,
@@ -38,7 +39,9 @@ __all__ = [
     "HeuristicAllocator",
     "JointAllocator",
     "MctsAllocator",
+    "ObservingAllocator",
     "RandomAllocator",
+    "allocator_observes",
     "allocator_option_help",
     "allocator_presets",
     "allocator_options",

@@ -52,8 +52,14 @@ def allocator_options(name: str) -> dict[str, object]:
     return {
         p.name: p.default
         for p in inspect.signature(target).parameters.values()
-        if p.kind is p.KEYWORD_ONLY
+        if p.kind is p.KEYWORD_ONLY and not (p.name == "prior" and allocator_observes(name))
     }
+
+
+def allocator_observes(name: str) -> bool:
+    """Whether the allocator plans for a hidden human: it is built with `prior=` and acts
+    on observations (`base.ObservingAllocator`)."""
+    return bool(getattr(_resolve(name), "observes", False))
 
 
 def allocator_option_help(name: str) -> dict[str, str]:
@@ -72,11 +78,14 @@ def make_allocator(
     seed: int | None = None,
     *,
     preset: str | None = None,
+    prior=None,
     **options,
 ):
     """Build allocator `name` for `model`; an unknown option is a ValueError naming it.
 
-    `preset`: start from the options of a named preset ("spec", "boxpusher")."""
+    `preset`: start from the options of a named preset ("spec", "boxpusher"). `prior`:
+    the hidden human's types (`hidden.TraitPrior`), which an allocator that observes
+    needs and any other refuses (it would see the full state)."""
     factory = _resolve(name)
     if preset is not None:
         presets = allocator_presets(name)
@@ -92,5 +101,17 @@ def make_allocator(
         listed = ", ".join(allowed) if allowed else "none"
         raise ValueError(
             f"allocator {name!r}: unknown option(s) {', '.join(unknown)}; allowed: {listed}"
+        )
+    if allocator_observes(name):
+        if prior is None:
+            raise ValueError(
+                f"allocator {name!r}: plans for a hidden human and needs its prior; allowed: "
+                "a scenario with hidden = {...} (docs/hidden-human.md)"
+            )
+        return factory(model, seed=seed, prior=prior, **options)
+    if prior is not None:
+        raise ValueError(
+            f"allocator {name!r}: sees the full state, so it takes no prior (in a hidden-human "
+            "trial it is an oracle)"
         )
     return factory(model, seed=seed, **options)

@@ -25,9 +25,10 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..allocators import make_allocator
+from ..allocators import allocator_observes, make_allocator
 from ..conveyor import ConveyorConfig, ConveyorModel
 from ..episode import population_stream, run_episode
+from ..hidden import TraitPrior
 from .seeds import trial_seed
 from .spec import ExperimentSpec
 from .store import ResultsMismatchError, ResultStore
@@ -42,7 +43,8 @@ class TrialTask:
     experiment: str
     scenario: str
     config: ConveyorConfig
-    """The trial's scenario, with its human drawn when the scenario has a population."""
+    """The trial's scenario, with its human drawn when the scenario has a population or
+    a hidden human."""
     arrivals: str
     allocator: str
     """The allocator's label."""
@@ -55,6 +57,10 @@ class TrialTask:
     preset: str | None = None
     """The allocator's preset (already applied to `options`; kept for the record)."""
     published: str | None = None
+    hidden: TraitPrior | None = None
+    """The hidden human's prior; the allocators that observe get it and `base_config`."""
+    base_config: ConveyorConfig | None = None
+    """The scenario before its human was drawn (what observing allocators are built on)."""
 
     @property
     def key(self) -> tuple[str, str, int]:
@@ -85,6 +91,8 @@ def plan(spec: ExperimentSpec) -> list[TrialTask]:
             seed=trial_seed(spec.seed, scenario.name, i),
             preset=allocator.preset,
             published=allocator.published,
+            hidden=scenario.hidden,
+            base_config=scenario.config if scenario.hidden is not None else None,
         )
         for i in range(most)
         for scenario, allocator, options in cells
@@ -94,7 +102,10 @@ def plan(spec: ExperimentSpec) -> list[TrialTask]:
 
 def trial_config(scenario, seed: int) -> ConveyorConfig:
     """The scenario of the trial with this seed: its human drawn from the population's
-    stream of the seed (`episode.population_stream`), or the scenario's own."""
+    (or the hidden prior's) stream of the seed (`episode.population_stream`), or the
+    scenario's own."""
+    if scenario.hidden is not None:
+        return scenario.hidden.draw(scenario.config, population_stream(seed))[1]
     if scenario.population is None:
         return scenario.config
     return scenario.population.draw(scenario.config, population_stream(seed))
@@ -106,8 +117,16 @@ def run_trial(task: TrialTask) -> dict:
 
     tic = time.perf_counter()
     model = ConveyorModel(task.config)
-    allocator = make_allocator(task.allocator_name, model, seed=task.seed, **dict(task.options))
-    record = run_episode(model, allocator, task.arrivals, seed=task.seed, trial=task.trial)
+    if task.hidden is not None and allocator_observes(task.allocator_name):
+        planner = ConveyorModel(task.base_config)  # the scenario, not the drawn human
+        allocator = make_allocator(
+            task.allocator_name, planner, seed=task.seed, prior=task.hidden, **dict(task.options)
+        )
+    else:
+        allocator = make_allocator(task.allocator_name, model, seed=task.seed, **dict(task.options))
+    record = run_episode(
+        model, allocator, task.arrivals, seed=task.seed, trial=task.trial, prior=task.hidden
+    )
     wall = time.perf_counter() - tic
     return {
         "experiment": task.experiment,
@@ -125,10 +144,21 @@ def run_trial(task: TrialTask) -> dict:
         "human": json.dumps(task.config.human_record(), sort_keys=True),
         **record.metrics(),
         "deliveries": json.dumps(list(record.deliveries)),
+        **_hidden_columns(task, record),
         "wall_seconds": wall,
         "version": __version__,
         "host": platform.node(),
         "finished_at": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+    }
+
+
+def _hidden_columns(task: TrialTask, record) -> dict:
+    if task.hidden is None:
+        return {"hidden_type": None, "prior_of_true_type": None, "true_type_belief": None}
+    return {
+        "hidden_type": task.hidden.index_of(task.config),
+        "prior_of_true_type": record.prior_of_true_type,
+        "true_type_belief": json.dumps(list(record.true_type_belief)),
     }
 
 

@@ -24,6 +24,9 @@
     exact = true            # optional: also the optimum and exact values (small n only)
     human = { model = "three_compartment", work_load = 0.4 }   # optional: the human model
     population = { lr_bias = { draw = "cells" } }   # optional: the human drawn per trial
+    hidden = { lr_bias = "cells", fatigue_rate = [0.1, 0.2, 0.4] }   # optional: the
+                            # human's traits drawn per trial from this prior and hidden
+                            # from the allocators that observe (docs/hidden-human.md)
     n = 5                   # any other key is a ConveyorConfig field
     lr_bias = [0, 2, 4]     # a list where one value belongs: a sweep (sweeps.py)
     sweep = { arrivals = ["paper", "bernoulli"] }   # any sweepable key, lists included
@@ -41,10 +44,11 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..allocators import allocator_presets, make_allocator
+from ..allocators import allocator_observes, allocator_presets, make_allocator
 from ..conveyor import ConveyorConfig, ConveyorModel, arrivals_text, make_arrivals
 from ..conveyor.config import PRESETS as SCENARIO_PRESETS
 from ..conveyor.humans.population import Population
+from ..hidden import TraitPrior
 from .reference import PAPER_ALLOCATORS, PUBLISHED_ALLOCATORS, published_lengths
 from .sweeps import NEVER_SWEPT, SweepError, Variant, expand
 
@@ -52,11 +56,20 @@ EXPERIMENT_KEYS = ("name", "seed", "trials", "description")
 ALLOCATOR_KEYS = ("label", "name", "preset", "options", "paper", "published", "trials")
 SCENARIO_KEYS = ("name", "preset", "arrivals", "allocators", "exact")
 #: Scenario keys listed after the ConveyorConfig fields (errors list the keys in this order).
-SCENARIO_LATE_KEYS = ("population",)
+SCENARIO_LATE_KEYS = ("population", "hidden")
 #: The variants of greedy and heuristic whose exact values taskstream.exact computes.
 EXACT_RULES = ("spec", "boxpusher")
 TOP_KEYS = ("experiment", "allocator", "scenario")
 _NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+def _observes(name: str) -> bool:
+    """Whether the allocator plans for a hidden human (False for a name that does not
+    resolve: building it reports that, naming the key)."""
+    try:
+        return allocator_observes(name)
+    except ValueError:
+        return False
 
 
 class ExperimentFileError(ValueError):
@@ -118,6 +131,9 @@ class ScenarioSpec:
     """(key, value) of each swept key when the scenario is one of a sweep's (sweeps.py)."""
     population: Population | None = None
     """The distribution each trial's human is drawn from (`config`'s human when None)."""
+    hidden: TraitPrior | None = None
+    """The hidden human's prior: each trial's type is drawn from it, and the allocators
+    that observe are given it instead of the human (docs/hidden-human.md)."""
 
     def config_json(self) -> str:
         return json.dumps(self.config.to_dict(), sort_keys=True)
@@ -352,6 +368,17 @@ class _Checker:
             except ValueError as err:
                 message = str(err).removeprefix("population.").removeprefix("population: ")
                 fail("population", message)
+        hidden = None
+        if "hidden" in table:
+            if population is not None:
+                fail(
+                    "hidden",
+                    "got it with a population; allowed: one of the two (both draw the human)",
+                )
+            try:
+                hidden = TraitPrior.from_table(table["hidden"], config)
+            except ValueError as err:
+                fail("hidden", str(err).removeprefix("hidden.").removeprefix("hidden: "))
         chosen = table.get("allocators", labels)
         if not isinstance(chosen, list) or not chosen:
             fail("allocators", "allowed: a non-empty list of allocator labels")
@@ -366,10 +393,22 @@ class _Checker:
         members = [a for a in allocators if a.label in ordered]
         for allocator in members:
             self.published_fits(allocator, allocators.index(allocator), name, config.n)
+            if hidden is None and _observes(allocator.name):
+                fail(
+                    "allocators",
+                    f"{allocator.label!r} plans for a hidden human; allowed: its scenarios "
+                    "have a hidden = {...} prior",
+                )
         exact = table.get("exact", False)
         if not isinstance(exact, bool):
             fail("exact", f"got {exact!r}; allowed: true or false")
         rules: tuple[str, ...] = ()
+        if exact and hidden is not None:
+            fail(
+                "exact",
+                "got true with a hidden human; allowed: false (the MDP's exact values are "
+                "one human's)",
+            )
         if exact and population is not None:
             fail(
                 "exact",
@@ -380,7 +419,16 @@ class _Checker:
             self.exact_fits(config, arrivals, lambda message: fail("exact", message))
             rules = exact_rules_of(members, preset)
         return ScenarioSpec(
-            name, config, arrivals, ordered, exact, preset, rules, variant.coordinates, population
+            name,
+            config,
+            arrivals,
+            ordered,
+            exact,
+            preset,
+            rules,
+            variant.coordinates,
+            population,
+            hidden,
         )
 
     def published_fits(self, allocator: AllocatorSpec, index: int, scenario: str, n: int):
@@ -419,11 +467,13 @@ class _Checker:
             index = spec.allocators.index(allocator)
             path = ("allocator", index)
             try:
+                observes = _observes(allocator.name)
                 make_allocator(
                     allocator.name,
                     ConveyorModel(scenario.config),
                     seed=0,
                     preset=allocator.preset,
+                    prior=scenario.hidden if observes else None,
                     **allocator.options_dict,
                 )
             except ValueError as err:

@@ -38,10 +38,13 @@ COLUMNS: dict[str, str] = {
     **{
         f.name: ("REAL" if f.type in ("float", float) else "INTEGER")
         for f in fields(TrialRecord)
-        if f.name not in ("trace", "deliveries", "seed")
+        if f.name not in ("trace", "deliveries", "seed", "true_type_belief", "prior_of_true_type")
     },
     "rests": "INTEGER",
     "deliveries": "TEXT",
+    "hidden_type": "INTEGER",  # the hidden human's type: its index in the scenario's prior
+    "prior_of_true_type": "REAL",
+    "true_type_belief": "TEXT",
     "wall_seconds": "REAL",
     "version": "TEXT",
     "host": "TEXT",

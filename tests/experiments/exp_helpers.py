@@ -6,7 +6,8 @@ from __future__ import annotations
 import textwrap
 import time
 
-from taskstream.allocators import HeuristicAllocator
+from taskstream.allocators import HeuristicAllocator, ObservingAllocator
+from taskstream.hidden import Observation
 
 #: Three allocators, two scenarios (one of them naming a subset), horizon 5, 3 trials.
 SMALL = textwrap.dedent(
@@ -66,3 +67,17 @@ class SlowHeuristic(HeuristicAllocator):
     def act(self, state):
         time.sleep(self.delay)
         return super().act(state)
+
+
+class ObservingHeuristic(ObservingAllocator):
+    """Algorithm 1 on what it sees (the hidden tiredness read as 0), refusing anything but
+    an observation: a hidden-human allocator small enough for the runner's tests."""
+
+    def __init__(self, model, seed=None, *, prior=None) -> None:
+        super().__init__(model, seed, prior=prior)
+        self.heuristic = HeuristicAllocator(model, seed)
+
+    def act(self, observation):
+        if not isinstance(observation, Observation):
+            raise TypeError(f"expected an Observation, got {type(observation).__name__}")
+        return self.heuristic.act(observation.as_state(self.model))
