@@ -1,6 +1,7 @@
 """Gymnasium and PettingZoo environments over the conveyor scenario.
 
-`import taskstream.envs` registers "taskstream/Conveyor-v0" with Gymnasium, so
+`import taskstream.envs` registers "taskstream/Conveyor-v0" and, with the human's
+traits hidden, "taskstream/ConveyorHidden-v0" with Gymnasium, so
 `gymnasium.make("taskstream/Conveyor-v0", n=9)` works after it; without the
 import, `gymnasium.make("taskstream.envs:taskstream/Conveyor-v0")` imports this
 module itself. (Gymnasium 1.x no longer reads plugin entry points, so there is
@@ -15,21 +16,37 @@ import contextlib
 import importlib
 
 ENV_ID = "taskstream/Conveyor-v0"
+HIDDEN_ENV_ID = "taskstream/ConveyorHidden-v0"
+_ENTRY_POINTS = {
+    ENV_ID: "taskstream.envs.gym_env:ConveyorEnv",
+    HIDDEN_ENV_ID: "taskstream.envs.hidden_gym_env:ConveyorHiddenEnv",
+}
 
 _LAZY = {
     "ConveyorEnv": (".gym_env", "gym"),
     "ConveyorParallelEnv": (".parallel_env", "pettingzoo"),
+    "ConveyorHiddenEnv": (".hidden_gym_env", "gym"),
+    "ConveyorHiddenParallelEnv": (".hidden_parallel_env", "pettingzoo"),
 }
 
-__all__ = ["ENV_ID", "ConveyorEnv", "ConveyorParallelEnv", "register"]
+__all__ = [
+    "ENV_ID",
+    "HIDDEN_ENV_ID",
+    "ConveyorEnv",
+    "ConveyorHiddenEnv",
+    "ConveyorHiddenParallelEnv",
+    "ConveyorParallelEnv",
+    "register",
+]
 
 
 def register() -> None:
-    """Register ENV_ID with Gymnasium (done on import; again is harmless)."""
+    """Register ENV_ID and HIDDEN_ENV_ID with Gymnasium (done on import; again is harmless)."""
     import gymnasium
 
-    if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="taskstream.envs.gym_env:ConveyorEnv")
+    for env_id, entry_point in _ENTRY_POINTS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point=entry_point)
 
 
 def __getattr__(name: str):

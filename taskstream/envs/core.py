@@ -223,7 +223,11 @@ class EpisodeCore:
         return self.model.decode(self.row)
 
     def observation(self) -> dict:
-        """A fresh observation of the current row (no array is shared between calls)."""
+        """What the agents see: here the whole state (a subclass may hide part of it)."""
+        return self.state_observation()
+
+    def state_observation(self) -> dict:
+        """The whole state as the observation Dict, fresh (no array is shared between calls)."""
         s = self.row
         return {
             "belt": np.array([(s[BELT] >> j) & 1 for j in range(self.n)], dtype=np.int8),
@@ -241,7 +245,7 @@ class EpisodeCore:
 
     def global_state(self) -> np.ndarray:
         """The current state as the float64 vector of `state_space` (STATE_KEYS in order)."""
-        observed = self.observation()
+        observed = self.state_observation()
         return np.concatenate(
             [np.asarray(observed[key], dtype=np.float64).ravel() for key in STATE_KEYS]
         )
