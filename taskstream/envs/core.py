@@ -190,11 +190,14 @@ class EpisodeCore:
         self.row = self.model.encode(self.model.initial_state())
         self._next = np.empty_like(self.row)
         self.arrival_bits = np.zeros(self.horizon, dtype=np.int64)
+        self.joint: tuple[int, int] | None = None
+        """The last step's (robot, human) action indices; None before the first step."""
 
     def reset(self, rng: np.random.Generator, start: ConveyorState | None = None) -> None:
         """Draw the episode's arrival bits, then start from `start` (default: the
         scenario's initial state); step t + 1 uses bit t whatever the start."""
         self.arrival_bits = self.source.draw(self.horizon, rng)
+        self.joint = None
         self.row = self.model.encode(self.model.initial_state() if start is None else start)
 
     @property
@@ -216,6 +219,7 @@ class EpisodeCore:
         arrival = int(self.arrival_bits[self.time_step])
         events = kernel.sample_step(self.row, self._next, ra, ha, self.params, rng, arrival)
         self.row, self._next = self._next, self.row
+        self.joint = (ra, ha)
         return float(kernel.step_reward(self.row, self.params)), StepInfo.from_events(events)
 
     @property

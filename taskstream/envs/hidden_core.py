@@ -83,7 +83,6 @@ class HiddenEpisodeCore(EpisodeCore):
         self.type_index: int | None = None
         self.seen: Observation | None = None
         """What the robot has seen at the current step, as `taskstream.hidden.Observation`."""
-        self._joint: tuple[int, int] | None = None
         self._state: ConveyorState | None = None
 
     def reset(self, rng: np.random.Generator, start: ConveyorState | None = None) -> None:
@@ -99,7 +98,6 @@ class HiddenEpisodeCore(EpisodeCore):
         self.params = self.model.params
         self.config = self.model.config
         super().reset(rng)
-        self._joint = None
         self._state = self.state
         self.seen = Observation.from_state(self.model, self._state)
         if self.filter is not None:
@@ -107,9 +105,8 @@ class HiddenEpisodeCore(EpisodeCore):
 
     def step(self, robot_action, human_action, rng: np.random.Generator):
         reward, events = super().step(robot_action, human_action, rng)
-        self._joint = (self.model.action_index(robot_action), self.model.action_index(human_action))
         previous, self._state = self._state, self.state
-        self.seen = Observation.from_state(self.model, self._state, previous, self._joint)
+        self.seen = Observation.from_state(self.model, self._state, previous, self.joint)
         if self.filter is not None:
             self.filter.update(self.seen)
         return reward, events
@@ -120,7 +117,7 @@ class HiddenEpisodeCore(EpisodeCore):
         observed = self.state_observation()
         for key in HIDDEN_KEYS:
             del observed[key]
-        robot, human = (NO_ACTION, NO_ACTION) if self._joint is None else self._joint
+        robot, human = (NO_ACTION, NO_ACTION) if self.joint is None else self.joint
         observed["last_robot_action"] = np.int64(robot)
         observed["last_human_action"] = np.int64(human)
         observed["human_no_effect"] = np.int64(self.seen.human_no_effect)

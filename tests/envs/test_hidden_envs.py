@@ -10,6 +10,8 @@ pytest.importorskip("pettingzoo")
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 from pettingzoo.test import parallel_api_test, parallel_seed_test  # noqa: E402
+from pettingzoo.test.state_test import test_parallel_env as state_api_test  # noqa: E402
+from pettingzoo.test.state_test import test_state_space as state_space_test  # noqa: E402
 from scipy import stats  # noqa: E402
 
 from taskstream.conveyor import ConveyorConfig, ConveyorModel, make_arrivals  # noqa: E402
@@ -78,6 +80,8 @@ def test_parallel_api_and_seed_tests_pass_without_warnings(kwargs):
         warnings.simplefilter("always")
         parallel_api_test(ConveyorHiddenParallelEnv(**kwargs), num_cycles=200)
         parallel_seed_test(lambda: ConveyorHiddenParallelEnv(**kwargs))
+        state_space_test(ConveyorHiddenParallelEnv(**kwargs))
+        state_api_test(ConveyorHiddenParallelEnv(**kwargs))
     assert [str(w.message) for w in caught] == []
 
 
