@@ -190,11 +190,14 @@ class EpisodeCore:
         self.row = self.model.encode(self.model.initial_state())
         self._next = np.empty_like(self.row)
         self.arrival_bits = np.zeros(self.horizon, dtype=np.int64)
+        self.joint: tuple[int, int] | None = None
+        """The last step's (robot, human) action indices; None before the first step."""
 
     def reset(self, rng: np.random.Generator, start: ConveyorState | None = None) -> None:
         """Draw the episode's arrival bits, then start from `start` (default: the
         scenario's initial state); step t + 1 uses bit t whatever the start."""
         self.arrival_bits = self.source.draw(self.horizon, rng)
+        self.joint = None
         self.row = self.model.encode(self.model.initial_state() if start is None else start)
 
     @property
@@ -216,6 +219,7 @@ class EpisodeCore:
         arrival = int(self.arrival_bits[self.time_step])
         events = kernel.sample_step(self.row, self._next, ra, ha, self.params, rng, arrival)
         self.row, self._next = self._next, self.row
+        self.joint = (ra, ha)
         return float(kernel.step_reward(self.row, self.params)), StepInfo.from_events(events)
 
     @property
@@ -223,7 +227,11 @@ class EpisodeCore:
         return self.model.decode(self.row)
 
     def observation(self) -> dict:
-        """A fresh observation of the current row (no array is shared between calls)."""
+        """What the agents see: here the whole state (a subclass may hide part of it)."""
+        return self.state_observation()
+
+    def state_observation(self) -> dict:
+        """The whole state as the observation Dict, fresh (no array is shared between calls)."""
         s = self.row
         return {
             "belt": np.array([(s[BELT] >> j) & 1 for j in range(self.n)], dtype=np.int8),
@@ -241,7 +249,7 @@ class EpisodeCore:
 
     def global_state(self) -> np.ndarray:
         """The current state as the float64 vector of `state_space` (STATE_KEYS in order)."""
-        observed = self.observation()
+        observed = self.state_observation()
         return np.concatenate(
             [np.asarray(observed[key], dtype=np.float64).ravel() for key in STATE_KEYS]
         )
