@@ -31,6 +31,18 @@ def _optimal(model, seed=None, *, arrivals="bernoulli", max_bytes=None):
 _optimal.PRESETS = {"boxpusher": {}}  # the optimum of whatever rules the model has
 register("optimal", _optimal)
 
+
+def _pomdp_optimal(model, seed=None, *, prior=None, max_nodes=None):
+    """The hidden human's POMDP optimum (taskstream.exact.hidden), imported when first
+    asked for."""
+    from ..exact.hidden import MAX_NODES, PomdpOptimalAllocator
+
+    limit = MAX_NODES if max_nodes is None else max_nodes
+    return PomdpOptimalAllocator(model, seed, prior=prior, max_nodes=limit)
+
+
+register("pomdp-optimal", _pomdp_optimal)
+
 __all__ = [
     "Allocator",
     "AllocatorLike",
