@@ -42,6 +42,7 @@ def _pomdp_optimal(model, seed=None, *, prior=None, max_nodes=None):
     return PomdpOptimalAllocator(model, seed, prior=prior, max_nodes=limit)
 
 
+_pomdp_optimal.observes = True  # built with prior=, acts on observations
 register("pomdp-optimal", _pomdp_optimal)
 
 __all__ = [

@@ -96,7 +96,7 @@ def check_problem(config: ConveyorConfig, prior: TraitPrior) -> None:
     if config.n > MAX_N:
         raise ValueError(
             f"n: got {config.n}; allowed: at most {MAX_N} for the hidden human's exact "
-            "optimum (in practice n = 3 with horizons up to about 8)"
+            "optimum (in practice n = 3, with horizons up to about 6 for 9 types)"
         )
     if len(prior) > MAX_TYPES:
         raise ValueError(f"hidden: got {len(prior)} types; allowed: at most {MAX_TYPES}")
@@ -198,8 +198,19 @@ class PomdpOptimalAllocator(ObservingAllocator):
         max_nodes: int = MAX_NODES,
     ) -> None:
         super().__init__(model, seed, prior=prior)
-        # the solve reads the prior's traits only: one key for every true type
-        self.solution = cached_solve_hidden(prior.type_config(model.config, 0), prior, max_nodes)
+        check_problem(model.config, prior)
+        self.max_nodes = max_nodes
+        self._solution = None
+
+    @property
+    def solution(self) -> HiddenSolution:
+        """The solve, made at the first decision (so that building the allocator, as an
+        experiment file's check does, is instant); it reads the prior's traits only, so
+        every true type shares it."""
+        if self._solution is None:
+            config = self.prior.type_config(self.model.config, 0)
+            self._solution = cached_solve_hidden(config, self.prior, self.max_nodes)
+        return self._solution
         self._key = None
         self._step = None
 

@@ -183,9 +183,10 @@ def hidden_blocks(cells: list, out: Path, exact: dict[str, dict]) -> tuple[list[
 
 def _exact_blocks(scenario: str, members: list, exact: dict | None) -> list[Block]:
     """The gap of each allocator to the POMDP optimum, where the scenario computed it."""
-    value = ((exact or {}).get("exact_values") or {}).get("pomdp_value")
+    value = (exact or {}).get("pomdp_value")
     if value is None:
         return []
+    oracle = exact.get("oracle_value")
     rows = [
         [
             c.allocator,
@@ -197,8 +198,10 @@ def _exact_blocks(scenario: str, members: list, exact: dict | None) -> list[Bloc
     return [
         Block(
             "p",
-            f"The POMDP's exact optimum (dynamic programming over beliefs) is {value:.3f}; "
-            "its gap below it, per allocator (positive: below the optimum):",
+            f"The POMDP's exact optimum (dynamic programming over beliefs, taskstream.exact."
+            f"hidden) is {value:.3f}; the oracle's, the prior-weighted mean of each type's "
+            f"MDP optimum, is {oracle:.3f}: knowing the human is worth {oracle - value:.3f} at "
+            "the optimum. Each allocator's gap below the POMDP optimum (positive: below it):",
         ),
         table(["allocator", "total reward", "optimum - reward"], rows),
     ]

@@ -858,6 +858,9 @@ def write_report(
     title = title or f"Experiment {', '.join(experiments)}"
     cells = cells_of(rows)
     ranking = ranking_of(cells, baseline)
+    exact = exact or {}
+    hidden_exact = {k: v for k, v in exact.items() if "pomdp_value" in v}
+    exact = {k: v for k, v in exact.items() if k not in hidden_exact}
     versions = sorted({r["version"] or "?" for r in rows})
     blocks = [
         Block("h1", title),
@@ -877,7 +880,7 @@ def write_report(
     if viewers:
         blocks += viewer_blocks(cells, out)
     blocks += paired_blocks(cells)
-    hidden, figures = hidden_blocks(cells, out, exact or {})
+    hidden, figures = hidden_blocks(cells, out, hidden_exact)
     blocks += hidden
     blocks += ranking_blocks(ranking)
 

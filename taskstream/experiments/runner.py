@@ -253,19 +253,45 @@ Outcome = tuple[TrialTask, dict | None, str | None]
 
 
 def exact_job(
-    config: ConveyorConfig, arrivals: str, rules: tuple[str, ...] = ("spec",)
+    config: ConveyorConfig,
+    arrivals: str,
+    rules: tuple[str, ...] = ("spec",),
+    hidden: TraitPrior | None = None,
 ) -> tuple[dict, float]:
     """A scenario's exact values and the seconds taken.
 
     The dict is `taskstream.exact.exact_values` under the first of `rules`, plus
-    `by_rules`: each variant of `rules` -> its `allocators` (one solve a variant).
+    `by_rules`: each variant of `rules` -> its `allocators` (one solve a variant). With a
+    hidden human it is the POMDP's optimum instead (`hidden_exact_values`).
     """
+    if hidden is not None:
+        return hidden_exact_values(config, hidden)
     from ..exact import exact_values
 
     tic = time.perf_counter()
     solved = [exact_values(config, arrivals, rules=r) for r in rules]
     by_rules = {r: v["allocators"] for r, v in zip(rules, solved, strict=True)}
     values = {**solved[0], "by_rules": by_rules}
+    return values, time.perf_counter() - tic
+
+
+def hidden_exact_values(config: ConveyorConfig, prior: TraitPrior) -> tuple[dict, float]:
+    """The hidden human's exact values: the POMDP's optimum (`pomdp_value`), the oracle's
+    (`oracle_value`, the prior-weighted mean of each type's MDP optimum) and each type's;
+    and the seconds taken."""
+    from ..exact.hidden import oracle_value, solve_hidden
+
+    tic = time.perf_counter()
+    solution = solve_hidden(config, prior)
+    oracle, by_type = oracle_value(config, prior)
+    values = {
+        "pomdp_value": solution.value,
+        "oracle_value": oracle,
+        "type_values": by_type,
+        "belief_states": solution.states,
+        "rules": "spec",
+        "prior": prior.to_spec(),
+    }
     return values, time.perf_counter() - tic
 
 
@@ -290,7 +316,9 @@ class _ExactJobs:
             if s.exact
             and (s.name not in stored or stored[s.name]["scenario_config"] != s.config_json()
                  or stored[s.name]["arrivals"] != s.arrivals
-                 or stored_rules(stored[s.name]["exact_values"]) != s.exact_rules)
+                 or stored_rules(stored[s.name]["exact_values"]) != s.exact_rules
+                 or (s.hidden is not None
+                     and stored[s.name]["exact_values"].get("prior") != s.hidden.to_spec()))
         ]  # fmt: skip
         self.pool = None
         self.futures: dict = {}
@@ -302,7 +330,11 @@ class _ExactJobs:
             )  # fmt: skip
             for scenario in self.todo:
                 future = self.pool.submit(
-                    exact_job, scenario.config, scenario.arrivals, scenario.exact_rules
+                    exact_job,
+                    scenario.config,
+                    scenario.arrivals,
+                    scenario.exact_rules,
+                    scenario.hidden,
                 )
                 self.futures[future] = scenario
             names = ", ".join(s.name for s in self.todo)
@@ -315,7 +347,12 @@ class _ExactJobs:
                     self.bar.write(f"exact values of {scenario.name}: computing")
                     self._store(
                         scenario,
-                        *exact_job(scenario.config, scenario.arrivals, scenario.exact_rules),
+                        *exact_job(
+                            scenario.config,
+                            scenario.arrivals,
+                            scenario.exact_rules,
+                            scenario.hidden,
+                        ),
                     )
                 self.todo = []
             return

@@ -403,19 +403,16 @@ class _Checker:
         if not isinstance(exact, bool):
             fail("exact", f"got {exact!r}; allowed: true or false")
         rules: tuple[str, ...] = ()
-        if exact and hidden is not None:
-            fail(
-                "exact",
-                "got true with a hidden human; allowed: false (the MDP's exact values are "
-                "one human's)",
-            )
         if exact and population is not None:
             fail(
                 "exact",
                 "got true with a population; allowed: false (the exact values are one "
                 "human's, and a population draws a human per trial)",
             )
-        if exact:
+        if exact and hidden is not None:
+            self.hidden_exact_fits(config, hidden, arrivals, lambda message: fail("exact", message))
+            rules = ("spec",)
+        elif exact:
             self.exact_fits(config, arrivals, lambda message: fail("exact", message))
             rules = exact_rules_of(members, preset)
         return ScenarioSpec(
@@ -441,6 +438,21 @@ class _Checker:
                 f"{allocator.published!r} runs in scenario {scenario!r} with n = {n}, but was "
                 f"published at n = {', '.join(map(str, lengths))} only; allowed: run it in "
                 "scenarios of those lengths",
+            )
+
+    def hidden_exact_fits(self, config, prior, arrivals: str, fail) -> None:
+        """The POMDP optimum takes the problems `exact.hidden.check_problem` does, and
+        compares with trials whose arrivals are the planners' Bernoulli(p)."""
+        from ..exact.hidden import check_problem
+
+        try:
+            check_problem(config, prior)
+        except ValueError as err:
+            fail(f"got true with a hidden human, but {err}")
+        if arrivals != "bernoulli":
+            fail(
+                f"got true with a hidden human and arrivals {arrivals!r}; allowed: arrivals = "
+                "'bernoulli' (the POMDP's optimum is over Bernoulli(p) arrivals)"
             )
 
     def exact_fits(self, config: ConveyorConfig, arrivals: str, fail) -> None:

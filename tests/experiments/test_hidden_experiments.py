@@ -135,7 +135,6 @@ def test_an_observing_allocator_is_handed_observations_not_states():
             'population = { lr_bias = { draw = "cells" } }',
             "hidden: got it with a population",
         ),
-        (HIDDEN, None, "exact = true", "exact: got true with a hidden human"),
     ],
 )
 def test_mistakes_are_one_line_naming_the_key(hidden, names, extra, words):
@@ -171,3 +170,33 @@ def test_the_report_has_the_hidden_human_section_and_its_figure(tmp_path):
     assert "## The hidden human" in text
     assert "value of information (oracle - it)" in text
     assert (tmp_path / "report" / "belief-belt.png").stat().st_size > 1000
+
+
+def test_exact_with_a_hidden_human_is_the_pomdp_optimum_beside_the_trials(tmp_path):
+    text = _file(
+        '{ lr_bias = "cells", fatigue_rate = [0.1, 0.4] }',
+        names=("heuristic", "pomdp-optimal"),
+        extra='exact = true\narrivals = "bernoulli"',
+        trials=40,
+    ).replace("n = 3\nhorizon = 6", "n = 2\nhorizon = 4")
+    spec = spec_module.parse(text)
+    run_experiment(spec, tmp_path / "r.sqlite", jobs=1, progress=False)
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        rows = store.rows("unseen")
+        exact = store.exact("unseen")["belt"]["exact_values"]
+    from taskstream.exact.hidden import oracle_value, solve_hidden
+
+    config, prior = spec.scenarios[0].config, spec.scenarios[0].hidden
+    assert exact["pomdp_value"] == pytest.approx(solve_hidden(config, prior).value, abs=1e-12)
+    assert exact["oracle_value"] == pytest.approx(oracle_value(config, prior)[0], abs=1e-12)
+    assert exact["prior"] == prior.to_spec()
+    optimal = [r["total_reward"] for r in rows if r["allocator_name"] == "pomdp-optimal"]
+    assert abs(np.mean(optimal) - exact["pomdp_value"]) < 4 * np.std(optimal) / np.sqrt(40) + 1e-9
+    files = write_report(rows, tmp_path / "report", exact={"belt": exact}, viewers=False)
+    assert "The POMDP's exact optimum" in files.markdown.read_text()
+
+
+def test_exact_with_a_hidden_human_needs_bernoulli_arrivals():
+    text = _file(extra='exact = true\narrivals = "paper"')
+    with pytest.raises(spec_module.ExperimentFileError, match="arrivals = 'bernoulli'"):
+        spec_module.parse(text)
