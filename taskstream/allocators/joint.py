@@ -153,6 +153,23 @@ class JointStats:
     joint actions, most visited first."""
 
 
+@dataclass(frozen=True)
+class _Types:
+    """What one decision searches: the rows it may start from [K, STATE_SIZE], their
+    parameters [K, P], the running sums of their weights [K], the row whose node is the
+    root (`first`), and the settings vector (its J_KEYS: KEYS_SEEN when K > 1)."""
+
+    roots: np.ndarray
+    params: np.ndarray
+    cumulative: np.ndarray
+    first: int
+    opts: np.ndarray
+
+    @property
+    def seen(self) -> bool:
+        return bool(self.opts[js.J_KEYS] == js.KEYS_SEEN)
+
+
 class _Worker:
     """One search: its table, its generator and its hash salt. Several workers search the
     same root at once on their own tables (root parallelism), each in its own thread:
@@ -170,17 +187,22 @@ class _Worker:
         self.root = 0
         self.done = 0
 
-    def prepare(self, row: np.ndarray) -> int:
-        """Find (or make) the root of `row`; return the visits it already had."""
+    def prepare(self, types: _Types) -> int:
+        """Find (or make) the root of the decision's `types`; return the visits it
+        already had."""
         t = self.table
         full = t.capacity >= self.owner.max_nodes and t.free() < t.capacity // 4
         if not self.owner.settings.reuse or full:
             t.clear()
         self.make_room(1)
+        self.types = types
+        self.drawn = np.zeros(len(types.cumulative), dtype=np.int64)
+        """How many iterations of this decision simulated each type."""
         self.root = int(
-            js.root_node(
+            js.root_node_of(
                 t.keys, t.index, t.counts, t.node_visits, t.prior, t.arm_visits, t.arm_value,
-                t.arm_block, row, self.owner.model.params, self.owner.rule, self.rng,
+                t.arm_block, types.roots[types.first], types.params[types.first],
+                self.owner.rule, self.rng, types.seen,
             )
         )  # fmt: skip
         self.done = 0
@@ -199,10 +221,12 @@ class _Worker:
         t = self.table
         owner = self.owner
         self.make_room(iterations)
+        types = self.types
         self.walked += js.run_iterations(
             t.keys, t.index, t.counts, t.node_visits, t.prior, t.arm_visits, t.arm_value,
-            t.arm_block, t.block_visits, t.block_value, self.root, owner.model.params,
-            iterations, owner.opts, owner.rule, owner.tail, self.salt, self.rng,
+            t.arm_block, t.block_visits, t.block_value, self.root, types.roots, types.params,
+            types.cumulative, self.drawn, iterations, types.opts, owner.rule, owner.tail,
+            self.salt, self.rng,
         )  # fmt: skip
         self.done += iterations
 
@@ -307,7 +331,8 @@ class JointAllocator(Allocator):
         """Compile (or load from Numba's cache) now, so no decision's budget is spent
         compiling."""
         worker = _Worker(self, np.random.SeedSequence(0))
-        worker.prepare(self.model.encode(self.model.initial_state()))
+        row = self.model.encode(self.model.initial_state())
+        worker.prepare(self._types(row[None], self.model.params[None], np.ones(1)))
         worker.run(2)
         worker.table.grow(2 * worker.table.capacity)  # compiles the rehash, only growth calls it
 
@@ -327,6 +352,8 @@ class JointAllocator(Allocator):
         self.workers = [_Worker(self, s, hint) for s in seeds]
         if len(self.workers) > 1 and self._pool is None:
             self._pool = ThreadPoolExecutor(len(self.workers), thread_name_prefix="joint")
+        self._seen = None
+        """Whether the tables' nodes are keyed by what the robot sees (None: no search yet)."""
         self.decisions = 0
         """Decisions since the last reset."""
         self.iterations_done = 0
@@ -340,9 +367,27 @@ class JointAllocator(Allocator):
         """Search from a kernel state row; return (robot, human) action indices.
 
         A time budget runs from `start` (default: now) and holds for the whole call."""
+        return self.search_types(row[None], self.model.params[None], np.ones(1), start)
+
+    def search_types(
+        self,
+        roots: np.ndarray,
+        params: np.ndarray,
+        weights: np.ndarray,
+        start: float | None = None,
+    ) -> tuple[int, int]:
+        """Search a decision whose state is one of the rows `roots` [K, STATE_SIZE], row k
+        with parameters `params[k]` and probability `weights[k]` (> 0); each iteration
+        draws one (the hidden human's types). K = 1 is `search`. With K > 1 the nodes are
+        what the robot sees, so the rows must look alike (`visible_equal`)."""
         s = self.settings
         start = time.perf_counter() if start is None else start
-        reused = sum(w.prepare(row) for w in self.workers)
+        types = self._types(roots, params, weights)
+        if self._seen is not None and self._seen != types.seen:
+            self.forget()  # the tables hold nodes of the other kind
+        self._seen = types.seen
+        reused = sum(w.prepare(types) for w in self.workers)
+        row = roots[types.first]
         if int(row[js.TIME_STEP]) < self.horizon:
             if s.iterations is not None:
                 self._each(lambda w: w.run(s.iterations))
@@ -359,6 +404,30 @@ class JointAllocator(Allocator):
         self.decisions += 1
         self.iterations_done += done
         return robot, human
+
+    def _types(self, roots: np.ndarray, params: np.ndarray, weights: np.ndarray) -> _Types:
+        weights = np.asarray(weights, dtype=np.float64)
+        opts = self.opts
+        if len(weights) > 1:
+            opts = opts.copy()
+            opts[js.J_KEYS] = js.KEYS_SEEN
+        return _Types(
+            roots=np.ascontiguousarray(roots, dtype=np.int64),
+            params=np.ascontiguousarray(params, dtype=np.float64),
+            cumulative=np.cumsum(weights),
+            first=int(np.argmax(weights)),
+            opts=opts,
+        )
+
+    def forget(self) -> None:
+        """Empty every worker's table (what was learnt no longer holds)."""
+        for w in self.workers:
+            w.table.clear()
+
+    def type_draws(self) -> np.ndarray:
+        """How many iterations of the last decision simulated each of its types, summed
+        over the workers."""
+        return sum(w.drawn for w in self.workers)
 
     def _each(self, job) -> None:
         if len(self.workers) == 1:

@@ -21,6 +21,10 @@ backed up along the path. Why each part:
   yet tried counts `fpu` as its normalised value.
 - **Arms.** Only the actions in the agent's useful mask (`masks.is_useful`), the legal
   ones, or all of them (`J_ARMS`).
+- **Types.** For a hidden human (`belief_planners`), each iteration draws one of K
+  types from the belief and simulates it from its own row; nodes are then keyed by what
+  the robot sees (`J_KEYS`), POMCP's history nodes merged through the table. K = 1 is
+  the full-information search and draws nothing.
 
 Every random draw comes from the Generator passed in.
 """
@@ -34,6 +38,7 @@ from ..conveyor.config import P_DELIVERY_REWARD, P_N, P_STEP_COST
 from ..conveyor.kernel import ARRIVAL_RANDOM, sample_outcome_step, sample_step
 from ..conveyor.layout import MISSED, PACKED, STATE_SIZE, TIME_STEP
 from ..conveyor.masks import HUMAN, ROBOT, is_legal, is_useful
+from ..hidden.observation import is_hidden
 from .joint_table import C_BLOCKS, C_NODES, NONE
 from .rules import RANDOM_CELL, rule_choice
 
@@ -61,7 +66,10 @@ J_MAX_VISITS = 11  # an arm counts in a max backup once tried this often
 J_SELECTION = 12  # SELECT_PUCT or SELECT_UCB (UCB1 with the prior as a progressive bias)
 J_DISCOUNT = 13  # of rewards along the tree and the rollouts (1: the trial's own total)
 J_COMMON = 14  # 1: common random numbers: the k-th try of every root action meets scenario k
-N_OPTS = 15
+J_KEYS = 15  # KEYS_STATE or KEYS_SEEN (a node is what the robot sees: the hidden human)
+N_OPTS = 16
+KEYS_STATE = 0
+KEYS_SEEN = 1
 SELECT_PUCT = 0
 SELECT_UCB = 1
 BACKUP_MEAN = 0
@@ -90,18 +98,25 @@ def delivery_reward(packed_before, after, p, tail):
 
 @njit(cache=True, inline="always")
 def _hash(row):
+    return _key_hash(row, False)
+
+
+@njit(cache=True, inline="always")
+def _key_hash(row, seen):
+    """The key's hash; `seen`: of what the robot sees, the hidden columns counted as 0
+    (so a key stored with them zeroed hashes alike either way, as `rebuild_index` needs)."""
     h = _HASH_START
     for i in range(STATE_SIZE):
         if i != PACKED and i != MISSED:
-            h = (h ^ row[i]) * _HASH_PRIME
+            h = (h ^ (0 if seen and is_hidden(i) else row[i])) * _HASH_PRIME
             h ^= h >> 31
     return h
 
 
 @njit(cache=True, inline="always")
-def _same_key(keys, node, row):
+def _same_key(keys, node, row, seen):
     for i in range(STATE_SIZE):
-        if i != PACKED and i != MISSED and keys[node, i] != row[i]:
+        if i != PACKED and i != MISSED and not (seen and is_hidden(i)) and keys[node, i] != row[i]:
             return False
     return True
 
@@ -180,19 +195,20 @@ def rebuild_index(keys, index, n_nodes):
     index[:] = NONE
     mask = index.shape[0] - 1
     for node in range(n_nodes):
-        slot = _hash(keys[node]) & mask
+        slot = _hash(keys[node]) & mask  # a KEYS_SEEN key is stored with its hidden part 0
         while index[slot] != NONE:
             slot = (slot + 1) & mask
         index[slot] = node
 
 
 @njit(cache=True, inline="always")
-def _find(keys, index, row):
-    """(node id or NONE, the slot where it is or would go)."""
+def _find(keys, index, row, seen):
+    """(node id or NONE, the slot where it is or would go); `seen`: by what the robot
+    sees of `row`."""
     mask = index.shape[0] - 1
-    slot = _hash(row) & mask
+    slot = _key_hash(row, seen) & mask
     while index[slot] != NONE:
-        if _same_key(keys, index[slot], row):
+        if _same_key(keys, index[slot], row, seen):
             return index[slot], slot
         slot = (slot + 1) & mask
     return NONE, slot
@@ -208,12 +224,18 @@ def _rule_action(s, p, rule, rng, scenario=0):
 
 @njit(cache=True)
 def _new_node(keys, index, slot, counts, node_visits, prior, arm_visits, arm_value, arm_block,
-              row, p, rule, rng):  # fmt: skip
+              row, p, rule, rng, seen):  # fmt: skip
+    """A node for `row`, its prior Algorithm 1's action in `row` under `p` (the sampled
+    type's, when the hidden part of `row` is a type's)."""
     node = counts[C_NODES]
     counts[C_NODES] += 1
     keys[node, :] = row
     keys[node, PACKED] = 0
     keys[node, MISSED] = 0
+    if seen:
+        for i in range(STATE_SIZE):
+            if is_hidden(i):
+                keys[node, i] = 0
     index[slot] = node
     node_visits[node] = 0
     robot, human = _rule_action(row, p, rule, rng)
@@ -229,10 +251,19 @@ def _new_node(keys, index, slot, counts, node_visits, prior, arm_visits, arm_val
 def root_node(keys, index, counts, node_visits, prior, arm_visits, arm_value, arm_block,
               row, p, rule, rng):  # fmt: skip
     """The node of `row`, made if the table has none (the table must have room)."""
-    node, slot = _find(keys, index, row)
+    return root_node_of(keys, index, counts, node_visits, prior, arm_visits, arm_value,
+                        arm_block, row, p, rule, rng, False)  # fmt: skip
+
+
+@njit(cache=True)
+def root_node_of(keys, index, counts, node_visits, prior, arm_visits, arm_value, arm_block,
+                 row, p, rule, rng, seen):  # fmt: skip
+    """`root_node`; `seen`: the node of what the robot sees of `row` (KEYS_SEEN), whose
+    prior, if it is made, is `p`'s type's action in `row`."""
+    node, slot = _find(keys, index, row, seen)
     if node == NONE:
         node = _new_node(keys, index, slot, counts, node_visits, prior, arm_visits, arm_value,
-                         arm_block, row, p, rule, rng)  # fmt: skip
+                         arm_block, row, p, rule, rng, seen)  # fmt: skip
     return node
 
 
@@ -335,11 +366,34 @@ def rollout(s, p, opts, rule, tail, scenario, rng):
     return total
 
 
+@njit(cache=True, inline="always")
+def _draw_type(cumulative, rng):
+    """A row index drawn with the weights whose running sums are `cumulative` (one
+    uniform; none when there is one row)."""
+    last = cumulative.shape[0] - 1
+    if last == 0:
+        return 0
+    u = rng.random() * cumulative[last]
+    for k in range(last):
+        if u < cumulative[k]:
+            return k
+    return last
+
+
 @njit(cache=True, nogil=True)
 def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_value, arm_block,
-                   block_visits, block_value, root, p, iterations, opts, rule, tail, salt,
-                   rng):  # fmt: skip
+                   block_visits, block_value, root, roots, params, cumulative, drawn,
+                   iterations, opts, rule, tail, salt, rng):  # fmt: skip
     """Run `iterations` iterations from node `root`; return the steps walked in the tree.
+
+    Each iteration starts from one of the rows `roots` [K, STATE_SIZE], simulated with
+    the parameters of the same row of `params` [K, P]: row k with the weight whose running
+    sums are `cumulative` [K] (`drawn[k]` counts the draws). With K = 1 nothing is drawn:
+    the full-information search, whose root row is `roots[0]`. With K > 1 (the hidden
+    human's types, their hidden parts different) the root is what the robot sees and
+    J_KEYS = KEYS_SEEN keys every node so, while the walk carries the drawn type's own
+    hidden part and parameters down the path: its steps, its rollout and the prior of a
+    node it makes.
 
     When the table is full a walk stops where it would make a node or a block and values
     that point by a rollout, so a full table degrades the search, never corrupts it.
@@ -359,9 +413,15 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
     by_max = opts[J_BACKUP] == BACKUP_MAX
     min_visits = np.int64(opts[J_MAX_VISITS])
     common = opts[J_COMMON] == 1
+    seen = opts[J_KEYS] == KEYS_SEEN
     for _ in range(iterations):
         node = root
-        cur[:] = keys[root]
+        k = _draw_type(cumulative, rng)
+        drawn[k] += 1
+        p = params[k]
+        cur[:] = roots[k]
+        cur[PACKED] = 0  # as in the keys: scored by delivery, the counters change nothing
+        cur[MISSED] = 0
         length = 0
         leaf = 0.0
         scenario = np.int64(0)
@@ -386,7 +446,7 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
                 tried = block_visits[block, robot]
                 width = np.int64(math.ceil(widen * (tried + 1) ** power))
                 outcome = rng.integers(0, width)
-                _outcome_step(cur, _hash(cur), robot, human, outcome, p, salt)
+                _outcome_step(cur, _key_hash(cur, seen), robot, human, outcome, p, salt)
             else:
                 if common and length == 0:
                     scenario = _mix(salt + block_visits[block, robot] * np.int64(1000003)) | 1
@@ -397,11 +457,11 @@ def run_iterations(keys, index, counts, node_visits, prior, arm_visits, arm_valu
             path_robots[length] = robot
             path_rewards[length] = delivery_reward(before, cur, p, tail)
             length += 1
-            child, slot = _find(keys, index, cur)
+            child, slot = _find(keys, index, cur, seen)
             if child == NONE:
                 if counts[C_NODES] < capacity and counts[C_NODES] < max_load:
                     child = _new_node(keys, index, slot, counts, node_visits, prior, arm_visits,
-                                      arm_value, arm_block, cur, p, rule, rng)  # fmt: skip
+                                      arm_value, arm_block, cur, p, rule, rng, seen)  # fmt: skip
                     node_visits[child] += 1
                 leaf = rollout(cur, p, opts, rule, tail, scenario, rng)
                 break
