@@ -1,6 +1,7 @@
-"""Allocators: the interface, and the paper's random, greedy and heuristic policies."""
+"""Allocators: the interface, the paper's policies, the searches and the hidden human's planners."""
 
-from .base import Allocator, AllocatorLike
+from .base import Allocator, AllocatorLike, ObservingAllocator
+from .belief_planners import BeliefSearchAllocator, MostProbableAllocator, PriorMeanAllocator
 from .heuristic import GreedyAllocator, HeuristicAllocator
 from .joint import JointAllocator
 from .mcts import MctsAllocator
@@ -19,6 +20,12 @@ register("greedy", GreedyAllocator)
 register("heuristic", HeuristicAllocator)
 register("mcts", MctsAllocator)
 register("joint", JointAllocator)
+# The hidden human's planners (docs/hidden-human.md). The oracle is the joint search
+# itself: in a hidden-human trial an allocator that does not observe sees the state.
+register("oracle", JointAllocator)
+register("belief-search", BeliefSearchAllocator)
+register("most-probable", MostProbableAllocator)
+register("prior-mean", PriorMeanAllocator)
 
 
 def _optimal(model, seed=None, *, arrivals="bernoulli", max_bytes=None):
@@ -34,10 +41,14 @@ register("optimal", _optimal)
 __all__ = [
     "Allocator",
     "AllocatorLike",
+    "BeliefSearchAllocator",
     "GreedyAllocator",
     "HeuristicAllocator",
     "JointAllocator",
     "MctsAllocator",
+    "MostProbableAllocator",
+    "ObservingAllocator",
+    "PriorMeanAllocator",
     "RandomAllocator",
     "allocator_option_help",
     "allocator_presets",
