@@ -96,7 +96,7 @@ class _TypedSearch(ObservingAllocator):
                 f"{self.name}: unknown option(s) {', '.join(unknown)}; allowed: prior, "
                 f"{', '.join(_JOINT_OPTIONS)}"
             )
-        self.type_models = _check_prior(self.name, prior, model)
+        _check_prior(self.name, prior, model)
         self.engine = JointAllocator(model, seed, **options)
         """The search; its model is the scenario's, its parameters each decision's types'."""
         super().__init__(model, seed, prior=prior)
