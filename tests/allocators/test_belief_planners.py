@@ -315,9 +315,9 @@ def test_prior_mean_tracks_the_hidden_part_by_the_humans_rule(human):
 
 
 @pytest.mark.parametrize("name", PLANNERS)
-def test_registry_options_are_the_joint_searchs_and_the_prior(name):
-    options = allocator_options(name)
-    assert options == {"prior": None, **allocator_options("joint")}
+def test_registry_options_are_the_joint_searchs(name):
+    options = allocator_options(name)  # the prior is given by the scenario, not an option
+    assert options == allocator_options("joint")
     assert set(allocator_option_help(name)) == set(options)
 
 
@@ -325,14 +325,14 @@ def test_registry_options_are_the_joint_searchs_and_the_prior(name):
 def test_a_missing_or_wrong_prior_is_one_line(config, name):
     model = ConveyorModel(config)
     for bad, words in (
-        (None, "prior: got None"),
+        (None, "needs its prior"),
         ({"lr_bias": "cells"}, "allowed: a TraitPrior"),
         (TraitPrior.grid(lr_bias=[0, 7]), "does not fit the scenario"),
         (TraitPrior.grid(colour=[1, 2]), "does not fit the scenario"),
     ):
         with pytest.raises(ValueError, match=words) as err:
             ts.make_allocator(name, model, seed=1, prior=bad, iterations=10)
-        assert "\n" not in str(err.value) and str(err.value).startswith(name)
+        assert "\n" not in str(err.value) and name in str(err.value).partition(":")[0]
 
 
 @pytest.mark.parametrize("name", PLANNERS)
