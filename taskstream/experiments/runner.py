@@ -76,7 +76,7 @@ def plan(spec: ExperimentSpec) -> list[TrialTask]:
     every allocator on trial i meets the same human.
     """
     cells = [(s, a, tuple(sorted(a.settings().items()))) for s, a in spec.cells()]
-    most = max((spec.trials_of(a) for _, a, _ in cells), default=0)
+    most = max((spec.trials_of(a, s) for s, a, _ in cells), default=0)
     return [
         TrialTask(
             experiment=spec.name,
@@ -96,7 +96,7 @@ def plan(spec: ExperimentSpec) -> list[TrialTask]:
         )
         for i in range(most)
         for scenario, allocator, options in cells
-        if i < spec.trials_of(allocator)
+        if i < spec.trials_of(allocator, scenario)
     ]
 
 

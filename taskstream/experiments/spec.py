@@ -22,6 +22,7 @@
     planner_arrivals = 0.6  # optional: what planners believe (a ConveyorConfig field)
     allocators = ["..."]    # optional: labels to run here (default: every allocator)
     exact = true            # optional: also the optimum and exact values (small n only)
+    trials = 100            # optional: this scenario's trials (default: the experiment's)
     human = { model = "three_compartment", work_load = 0.4 }   # optional: the human model
     population = { lr_bias = { draw = "cells" } }   # optional: the human drawn per trial
     hidden = { lr_bias = "cells", fatigue_rate = [0.1, 0.2, 0.4] }   # optional: the
@@ -54,7 +55,7 @@ from .sweeps import NEVER_SWEPT, SweepError, Variant, expand
 
 EXPERIMENT_KEYS = ("name", "seed", "trials", "description")
 ALLOCATOR_KEYS = ("label", "name", "preset", "options", "paper", "published", "trials")
-SCENARIO_KEYS = ("name", "preset", "arrivals", "allocators", "exact")
+SCENARIO_KEYS = ("name", "preset", "arrivals", "allocators", "exact", "trials")
 #: Scenario keys listed after the ConveyorConfig fields (errors list the keys in this order).
 SCENARIO_LATE_KEYS = ("population", "hidden")
 #: The variants of greedy and heuristic whose exact values taskstream.exact computes.
@@ -134,6 +135,8 @@ class ScenarioSpec:
     hidden: TraitPrior | None = None
     """The hidden human's prior: each trial's type is drawn from it, and the allocators
     that observe are given it instead of the human (docs/hidden-human.md)."""
+    trials: int | None = None
+    """Its trials per allocator; None: the experiment's (an allocator's own `trials` wins)."""
 
     def config_json(self) -> str:
         return json.dumps(self.config.to_dict(), sort_keys=True)
@@ -161,13 +164,14 @@ class ExperimentSpec:
             for label in scenario.allocators:
                 yield scenario, self.allocator(label)
 
-    def trials_of(self, allocator: AllocatorSpec) -> int:
-        """The trials of `allocator` in each scenario it runs in."""
-        return allocator.trials or self.trials
+    def trials_of(self, allocator: AllocatorSpec, scenario: ScenarioSpec | None = None) -> int:
+        """The trials of `allocator` in `scenario`: the allocator's own `trials`, else the
+        scenario's, else the experiment's."""
+        return allocator.trials or (scenario.trials if scenario else None) or self.trials
 
     @property
     def n_trials(self) -> int:
-        return sum(self.trials_of(a) for _, a in self.cells())
+        return sum(self.trials_of(a, s) for s, a in self.cells())
 
 
 def load(path: str | Path, *, build: bool = True) -> ExperimentSpec:
@@ -426,6 +430,7 @@ class _Checker:
             variant.coordinates,
             population,
             hidden,
+            self.integer(table, path, "trials", 1, default=0) or None,
         )
 
     def published_fits(self, allocator: AllocatorSpec, index: int, scenario: str, n: int):

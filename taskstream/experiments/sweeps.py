@@ -29,7 +29,7 @@ from dataclasses import dataclass
 #: Keys whose own value may be a list: they sweep only inside `sweep = { ... }`.
 LIST_VALUED = ("arrivals", "planner_arrivals")
 #: Keys that never sweep.
-NEVER_SWEPT = ("name", "allocators", "sweep")
+NEVER_SWEPT = ("name", "allocators", "sweep", "trials")
 _PLAIN = re.compile(r"^[A-Za-z0-9_.+-]+$")
 
 

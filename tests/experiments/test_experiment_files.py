@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import re
+import textwrap
+from collections import Counter
 from pathlib import Path
 
 import pytest
@@ -11,6 +13,7 @@ from exp_helpers import SMALL
 from taskstream.allocators import registered_names
 from taskstream.conveyor import ConveyorConfig
 from taskstream.experiments import ExperimentFileError, load, parse
+from taskstream.experiments.runner import plan
 from taskstream.experiments.spec import format_path, key_lines
 
 PAPER_FILE = Path(__file__).resolve().parents[2] / "experiments" / "paper.toml"
@@ -75,12 +78,12 @@ MISTAKES = [
         ("horizon = 5\n\n[[scenario]]", "horizont = 5\n\n[[scenario]]"),
         "horizont",
         "scenario[0].horizont: unknown key; allowed: name, preset, arrivals, allocators, exact, "
-        "n, lr_bias",
+        "trials, n, lr_bias",
     ),
     (
         ('name = "greedy"', 'name = "gredy"'),
         'name = "gredy"',
-        "allocator[1].name: unknown name 'gredy'; allowed: greedy, heuristic, ",
+        "allocator[1].name: unknown name 'gredy'; allowed: belief-search, greedy, heuristic, ",
     ),
     (
         ("rest_threshold = 2.5", "rest_threshold = 2.5, patience = 3"),
@@ -193,3 +196,39 @@ def test_paper_file_describes_the_papers_experiments():
 @pytest.mark.skipif("mcts" not in registered_names(), reason="the mcts allocator is not here yet")
 def test_paper_file_builds_every_allocator():
     load(PAPER_FILE)
+
+
+def test_a_scenario_may_set_its_own_trials_and_an_allocators_own_win():
+    text = textwrap.dedent(
+        """\
+        [experiment]
+        name = "counts"
+        seed = 1
+        trials = 4
+
+        [[allocator]]
+        name = "greedy"
+
+        [[allocator]]
+        name = "heuristic"
+        trials = 3
+
+        [[scenario]]
+        name = "few"
+        trials = 2
+
+        [[scenario]]
+        name = "default"
+        """
+    )
+    spec = parse(text)
+    counts = Counter((t.scenario, t.allocator) for t in plan(spec))
+    assert counts == {
+        ("few", "greedy"): 2,
+        ("few", "heuristic"): 3,
+        ("default", "greedy"): 4,
+        ("default", "heuristic"): 3,
+    }
+    assert spec.n_trials == 12
+    with pytest.raises(ExperimentFileError, match=r"scenario\[0\]\.trials: got 0; allowed"):
+        parse(text.replace("trials = 2", "trials = 0"))

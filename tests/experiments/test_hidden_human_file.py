@@ -16,7 +16,7 @@ def test_the_file_poses_the_four_planners_at_n5_and_n9_and_the_optimum_at_n3():
     spec = load(FILE, build=False)
     assert spec.name == "hidden-human" and spec.trials == 200
     assert [a.name for a in spec.allocators] == PLANNERS + ["pomdp-optimal"]
-    assert all(a.options_dict == {"iterations": 12000} for a in spec.allocators[:4])
+    assert all(a.options_dict == {"iterations": 8000} for a in spec.allocators[:4])
     scenarios = {s.name: s for s in spec.scenarios}
     assert list(scenarios) == ["n5", "n9", "n3-exact"]
     for name, n, types in (("n5", 5, 15), ("n9", 9, 27), ("n3-exact", 3, 9)):
@@ -25,6 +25,7 @@ def test_the_file_poses_the_four_planners_at_n5_and_n9_and_the_optimum_at_n3():
         assert prior.names == ("lr_bias", "fatigue_rate")
         assert {t["lr_bias"] for t in prior.types()} == set(range(n))  # every cell
         assert len({t["fatigue_rate"] for t in prior.types()}) >= 3
+    assert [s.trials for s in spec.scenarios] == [None, 60, None]
     assert [s.name for s in spec.scenarios if s.exact] == ["n3-exact"]
     assert scenarios["n3-exact"].arrivals == "bernoulli"
     assert all(scenarios[s].arrivals == "paper" for s in ("n5", "n9"))
@@ -33,9 +34,11 @@ def test_the_file_poses_the_four_planners_at_n5_and_n9_and_the_optimum_at_n3():
 
 def _tiny(tmp_path: Path) -> Path:
     text = FILE.read_text(encoding="utf-8")
-    assert text.count("iterations = 12000") == 4 and text.count("horizon = 6") == 1
-    text = text.replace("trials = 200", "trials = 2").replace(
-        "iterations = 12000", "iterations = 40"
+    assert text.count("iterations = 8000") == 4 and text.count("horizon = 6") == 1
+    text = (
+        text.replace("trials = 200", "trials = 2")
+        .replace("trials = 60", "trials = 2")
+        .replace("iterations = 8000", "iterations = 40")
     )
     text = text.replace("n = 5\n", "n = 5\nhorizon = 4\n").replace(
         "n = 9\n", "n = 9\nhorizon = 4\n"
