@@ -93,6 +93,24 @@ def _fmt_share(share: tuple[float, float, float, int]) -> str:
     return f"{value:.0%} [{low:.0%}, {high:.0%}]"
 
 
+def _share_text(belief, prior, oracle) -> str:
+    """The share of the gap belief search closes, or why it is not told: a ratio means
+    nothing when the gap itself is not shown to be there."""
+    share = gap_closed(belief, prior, oracle)
+    o, p = _paired(oracle, prior)
+    gap = paired_difference(o, p).difference
+    if gap.n < 2 or not gap.low > 0:
+        return (
+            f"The oracle's lead over the prior planner, {_fmt(gap)} ({gap.n} paired trials), "
+            "is not distinguishable from 0 here, so the share of it that belief search closes "
+            "is not told."
+        )
+    return (
+        f"Belief search closes {_fmt_share(share)} of the prior planner's gap to the oracle "
+        f"({_fmt(gap)}; {share[3]} paired trials)."
+    )
+
+
 def belief_curve(cell) -> np.ndarray:
     """[trials, steps + 1]: the true type's prior, then its posterior after each step."""
     rows = [
@@ -146,14 +164,7 @@ def hidden_blocks(cells: list, out: Path, exact: dict[str, dict]) -> tuple[list[
                   "(oracle - it)", "s a decision"]  # fmt: skip
         blocks.append(table(header, rows))
         if all(k in found for k in (BELIEF, PRIOR, "oracle")):
-            share = gap_closed(found[BELIEF], found[PRIOR], oracle)
-            blocks.append(
-                Block(
-                    "p",
-                    f"Belief search closes {_fmt_share(share)} of the prior planner's gap to "
-                    f"the oracle ({share[3]} paired trials).",
-                )
-            )
+            blocks.append(Block("p", _share_text(found[BELIEF], found[PRIOR], oracle)))
         blocks += _exact_blocks(scenario, members, exact.get(scenario))
         curves = {c.allocator: belief_curve(c) for c in members}
         curves = {k: v for k, v in curves.items() if v.size}

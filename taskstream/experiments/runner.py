@@ -154,9 +154,12 @@ def run_trial(task: TrialTask) -> dict:
 
 def _hidden_columns(task: TrialTask, record) -> dict:
     if task.hidden is None:
-        return {"hidden_type": None, "prior_of_true_type": None, "true_type_belief": None}
+        return dict.fromkeys(
+            ("hidden_type", "hidden_prior", "prior_of_true_type", "true_type_belief")
+        )
     return {
         "hidden_type": task.hidden.index_of(task.config),
+        "hidden_prior": json.dumps(task.hidden.to_spec()),  # in the grid's order
         "prior_of_true_type": record.prior_of_true_type,
         "true_type_belief": json.dumps(list(record.true_type_belief)),
     }

@@ -43,6 +43,7 @@ COLUMNS: dict[str, str] = {
     "rests": "INTEGER",
     "deliveries": "TEXT",
     "hidden_type": "INTEGER",  # the hidden human's type: its index in the scenario's prior
+    "hidden_prior": "TEXT",  # that prior (TraitPrior.to_spec), to replay the trial with
     "prior_of_true_type": "REAL",
     "true_type_belief": "TEXT",
     "wall_seconds": "REAL",

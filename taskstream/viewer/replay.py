@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import json
 
-from ..allocators import make_allocator
+from ..allocators import allocator_observes, make_allocator
 from ..conveyor import ConveyorConfig, ConveyorModel
+from ..hidden import TraitPrior
 from .trace import Trial, record_trial
 
 
@@ -19,7 +20,16 @@ def replay_row(row: dict) -> tuple[Trial, bool]:
     config = ConveyorConfig.from_dict(json.loads(row["scenario_config"]))
     model = ConveyorModel(config)
     options = json.loads(row["allocator_options"])
-    allocator = make_allocator(row["allocator_name"], model, seed=row["seed"], **options)
+    prior = None
+    if row.get("hidden_prior"):
+        # the trial's human is one of the prior's types; an observing allocator reads the
+        # prior's traits only, so building it on the true model changes nothing
+        prior = TraitPrior.from_table(json.loads(row["hidden_prior"]), config)
+    observes = prior is not None and allocator_observes(row["allocator_name"])
+    allocator = make_allocator(
+        row["allocator_name"], model, seed=row["seed"], prior=prior if observes else None,
+        **options,
+    )  # fmt: skip
     trial, record = record_trial(
         model,
         allocator,
@@ -29,6 +39,7 @@ def replay_row(row: dict) -> tuple[Trial, bool]:
         options=options,
         label=f"{row['allocator']}, trial {row['trial']}",
         trial=row["trial"],
+        prior=prior,
     )
     trial.header["experiment"] = {
         "experiment": row["experiment"],

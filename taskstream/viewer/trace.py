@@ -63,6 +63,8 @@ class RootRecorder:
 
     def __init__(self, allocator) -> None:
         self.allocator = allocator
+        self.observes = bool(getattr(allocator, "observes", False))
+        """Passed on: an allocator for the hidden human is handed observations."""
         self.roots: list[list[dict] | None] = []
 
     def reset(self, seed=None) -> None:
@@ -114,11 +116,13 @@ def record_trial(
     preset: str | None = None,
     label: str | None = None,
     trial: int = 0,
+    prior=None,
 ) -> tuple[Trial, TrialRecord]:
     """Run one trial with its trace and root statistics; the Trial and the record.
-    `trial` is the trial's index (a recorded stream's trial i runs on stream i mod k)."""
+    `trial` is the trial's index (a recorded stream's trial i runs on stream i mod k);
+    `prior` the hidden human's, as `run_episode` takes it."""
     recorder = RootRecorder(allocator)
-    record = run_episode(model, recorder, arrivals, seed=seed, trace=True, trial=trial)
+    record = run_episode(model, recorder, arrivals, seed=seed, trace=True, trial=trial, prior=prior)
     trial = trial_from_record(
         model,
         record,

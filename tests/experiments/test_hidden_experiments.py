@@ -200,3 +200,37 @@ def test_exact_with_a_hidden_human_needs_bernoulli_arrivals():
     text = _file(extra='exact = true\narrivals = "paper"')
     with pytest.raises(spec_module.ExperimentFileError, match="arrivals = 'bernoulli'"):
         spec_module.parse(text)
+
+
+def test_a_stored_hidden_trial_replays_exactly_for_its_viewer(tmp_path):
+    from taskstream.viewer.replay import replay_row
+
+    text = _file('{ fatigue_rate = [0.1, 0.4], lr_bias = "cells" }', trials=3)
+    spec = spec_module.parse(text)
+    run_experiment(spec, tmp_path / "r.sqlite", jobs=1, progress=False)
+    with ResultStore(tmp_path / "r.sqlite") as store:
+        rows = store.rows("unseen")
+    prior = spec.scenarios[0].hidden
+    for row in rows:
+        assert json.loads(row["hidden_prior"]) == prior.to_spec()
+        assert list(json.loads(row["hidden_prior"])) == ["fatigue_rate", "lr_bias"]  # its order
+        assert replay_row(row)[1], (row["allocator"], row["trial"])
+
+
+def test_the_share_of_the_gap_is_told_only_when_the_gap_is_shown():
+    from taskstream.experiments.hidden_report import _share_text
+
+    class Cell:
+        def __init__(self, values):
+            self.values = dict(enumerate(values))
+
+        def by_trial(self, metric):
+            return self.values
+
+    rng = np.random.default_rng(4)
+    prior = rng.normal(50, 5, 200)
+    oracle, belief = prior + rng.normal(3, 1, 200), prior + rng.normal(2, 1, 200)
+    text = _share_text(Cell(belief), Cell(prior), Cell(oracle))
+    assert text.startswith("Belief search closes 6") and "200 paired trials" in text
+    tied = prior + rng.normal(0, 1, 200)
+    assert "not distinguishable from 0" in _share_text(Cell(belief), Cell(prior), Cell(tied))

@@ -66,4 +66,5 @@ def test_a_tiny_version_runs_and_reports_end_to_end(tmp_path, capsys, monkeypatc
     for scenario, n in (("n5", 5), ("n9", 9), ("n3-exact", 3)):
         assert f"### Scenario {scenario} (n = {n})" in section
         assert (out / f"belief-{scenario}.png").is_file()
-    assert "Belief search closes" in section and "The POMDP's exact optimum" in section
+    assert "of it that belief search closes" in section or "Belief search closes" in section
+    assert "The POMDP's exact optimum" in section
