@@ -115,6 +115,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     seeds = list(range(args.trials))
     for budget in args.budgets:
+        returns = {}
         for search in args.searches:
             parts = [seeds[i :: args.processes] for i in range(args.processes)]
             jobs = [(config, search, budget, part, args.arrivals) for part in parts]
@@ -135,6 +136,19 @@ def main() -> None:
                 f"{half:.2f} | {100 * gaps.mean() / scale:.1f}% | {len(gaps)} |",
                 flush=True,
             )
+            returns[search] = rows[:, 0] if args.arrivals != "bernoulli" else -gaps
+        _print_paired(returns, budget)
+
+
+def _print_paired(returns: dict[str, np.ndarray], budget: float) -> None:
+    """Each search against the first on the same trials (the same seeds, in order): the
+    mean of the paired differences of return (or, under Bernoulli arrivals, of minus the
+    regret) with its 95% interval."""
+    names = list(returns)
+    for name in names[1:]:
+        d = returns[name] - returns[names[0]]
+        half = 1.96 * d.std(ddof=1) / np.sqrt(len(d))
+        print(f"  paired, {budget:g} s: {name} - {names[0]} = {d.mean():.2f} ± {half:.2f}")
 
 
 if __name__ == "__main__":
