@@ -23,7 +23,7 @@ import numpy as np
 
 from ..conveyor import ConveyorConfig, ConveyorModel
 from ..conveyor.humans.base import is_number
-from ..conveyor.humans.population import HUMAN_FIELDS
+from ..conveyor.humans.population import HUMAN_FIELDS, checked_weights
 
 #: The traits a prior must be able to hide (the issue's three); any human field may be.
 INTEGER_TRAITS = ("lr_bias",)
@@ -170,13 +170,8 @@ def _trait(name: str, spec, config: ConveyorConfig) -> Trait:
         raise ValueError(f"hidden.{name}.values: got {values!r}; allowed: {allowed}")
     if len(set(values)) != len(values):
         raise ValueError(f"hidden.{name}.values: got {values!r}; allowed: distinct values")
-    if weights is None:
-        weights = [1.0] * len(values)
-    ok = isinstance(weights, list) and len(weights) == len(values)
-    ok = ok and all(is_number(w) and math.isfinite(w) and w >= 0 for w in weights)
-    if not ok or sum(weights) <= 0:
-        raise ValueError(
-            f"hidden.{name}.weights: got {weights!r}; allowed: {len(values)} number(s) >= 0, "
-            "one a value, not all 0"
-        )
-    return Trait(name, tuple(values), tuple(float(w) for w in weights))
+    try:
+        weights = checked_weights([1.0] * len(values) if weights is None else weights, len(values))
+    except ValueError as err:
+        raise ValueError(f"hidden.{name}.{err}") from None
+    return Trait(name, tuple(values), weights)

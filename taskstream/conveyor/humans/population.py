@@ -36,6 +36,19 @@ HUMAN_FIELDS = (
 DRAWS = PartRegistry("population", "draw")
 
 
+def checked_weights(weights, count: int) -> tuple[float, ...]:
+    """The weights of `count` values as floats: finite numbers >= 0, not all 0; else a
+    ValueError "weights: got ...; allowed: ..." (the caller puts its key in front)."""
+    ok = isinstance(weights, list) and len(weights) == count
+    ok = ok and all(is_number(w) and math.isfinite(w) and w >= 0 for w in weights)
+    if not ok or sum(weights) <= 0:
+        raise ValueError(
+            f"weights: got {weights!r}; allowed: a list of {count} number(s) >= 0, one a "
+            "value, not all 0"
+        )
+    return tuple(float(w) for w in weights)
+
+
 @DRAWS.register("choice")
 @dataclass(frozen=True)
 class Choice:
@@ -51,15 +64,8 @@ class Choice:
         values = table.get("values")
         if not isinstance(values, list) or not values:
             raise ValueError(f"values: got {values!r}; allowed: a non-empty list")
-        weights = table.get("weights", [1.0] * len(values))
-        ok = isinstance(weights, list) and len(weights) == len(values)
-        ok = ok and all(is_number(w) and math.isfinite(w) and w >= 0 for w in weights)
-        if not ok or sum(weights) <= 0:
-            raise ValueError(
-                f"weights: got {weights!r}; allowed: a list of {len(values)} number(s) >= 0, one "
-                "a value, not all 0"
-            )
-        return cls(tuple(_frozen(v) for v in values), tuple(float(w) for w in weights))
+        weights = checked_weights(table.get("weights", [1.0] * len(values)), len(values))
+        return cls(tuple(_frozen(v) for v in values), weights)
 
     def pick(self, u: float, config):
         cumulative = np.cumsum(self.weights) / sum(self.weights)
