@@ -108,15 +108,32 @@ def find(table, keys, key):
 
 
 @njit(cache=True)
+def _insert(table, key, node):
+    """Put node id `node` (whose key is `key`, not yet in `table`) at its first free slot."""
+    mask = table.shape[0] - 1
+    i = _hash(key) & mask
+    while table[i] >= 0:
+        i = (i + 1) & mask
+    table[i] = node
+
+
+@njit(cache=True)
 def _rehash(keys, count, size):
     table = np.full(size, -1, dtype=np.int64)
-    mask = size - 1
     for node in range(count):
-        i = _hash(keys[node]) & mask
-        while table[i] >= 0:
-            i = (i + 1) & mask
-        table[i] = node
+        _insert(table, keys[node], node)
     return table
+
+
+@njit(cache=True)
+def _expand(key, t, n, K, params, prune, sc, r_dest, r_count):
+    """A node's human groups and robot cases into `sc`: their counts, and the arrival's
+    chance (every type's, read from a live one)."""
+    n_g = expand_human(key, t, n, K, params, prune, sc)
+    if n_g == AMBIGUOUS:
+        raise ValueError("a type's tiredness is not determined by what is seen")
+    n_f, live = expand_robot(key, t, n, K, params, prune, sc, r_dest, r_count)
+    return n_g, n_f, kernel.planner_arrival_p(sc[0][live], params[live])
 
 
 @njit(cache=True)
@@ -268,11 +285,7 @@ def forward_stage(keys_t, t, n, K, params, prune, budget):
     tmp = np.zeros(STATE_SIZE, dtype=np.int64)
     for b in range(keys_t.shape[0]):
         key = keys_t[b]
-        n_g = expand_human(key, t, n, K, params, prune, sc)
-        if n_g == AMBIGUOUS:
-            raise ValueError("a type's tiredness is not determined by what is seen")
-        n_f, live = expand_robot(key, t, n, K, params, prune, sc, r_dest, r_count)
-        p_box = kernel.planner_arrival_p(sc[0][live], params[live])
+        n_g, n_f, p_box = _expand(key, t, n, K, params, prune, sc, r_dest, r_count)
         for g in range(n_g):
             for f in range(n_f):
                 if not sc[10][f]:
@@ -291,11 +304,7 @@ def forward_stage(keys_t, t, n, K, params, prune, budget):
                         cap *= 2
                         table = _rehash(keys, count, 2 * cap)
                     keys[count] = child
-                    mask = table.shape[0] - 1
-                    i = _hash(child) & mask
-                    while table[i] >= 0:
-                        i = (i + 1) & mask
-                    table[i] = count
+                    _insert(table, child, count)
                     count += 1
                     if count > budget:
                         return keys[:0], np.full(1, OVER_BUDGET, dtype=np.int64)
@@ -321,11 +330,7 @@ def backward_stage(keys_t, t, n, K, params, prune, weight, keys_next, table_next
     tmp = np.zeros(STATE_SIZE, dtype=np.int64)
     for b in range(size):
         key = keys_t[b]
-        n_g = expand_human(key, t, n, K, params, prune, sc)
-        if n_g == AMBIGUOUS:
-            raise ValueError("a type's tiredness is not determined by what is seen")
-        n_f, live = expand_robot(key, t, n, K, params, prune, sc, r_dest, r_count)
-        p_box = kernel.planner_arrival_p(sc[0][live], params[live])
+        n_g, n_f, p_box = _expand(key, t, n, K, params, prune, sc, r_dest, r_count)
         g_weight = sc[7]
         for g in range(n_g):
             total = 0.0
