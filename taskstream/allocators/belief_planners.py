@@ -78,7 +78,8 @@ def _check_prior(name: str, prior, model: ConveyorModel) -> list[ConveyorModel]:
 
 class _TypedSearch(ObservingAllocator):
     """An observing allocator whose decisions are the joint search's over the types that
-    `_types()` gives; subclasses say which, from what they have seen."""
+    `_types()` gives; subclasses say which, from what they have seen (each checks the
+    prior with `_check_prior` before it reads it)."""
 
     name = "typed-search"
 
@@ -96,7 +97,6 @@ class _TypedSearch(ObservingAllocator):
                 f"{self.name}: unknown option(s) {', '.join(unknown)}; allowed: prior, "
                 f"{', '.join(_JOINT_OPTIONS)}"
             )
-        _check_prior(self.name, prior, model)
         self.engine = JointAllocator(model, seed, **options)
         """The search; its model is the scenario's, its parameters each decision's types'."""
         super().__init__(model, seed, prior=prior)
@@ -261,9 +261,6 @@ def _signature(cls) -> inspect.Signature:
     return inspect.Signature(head + options)
 
 
-_PRIOR_HELP = {
-    "prior": "the TraitPrior of the types the human may be (the scenario's hidden table)"
-}
 for _cls in (BeliefSearchAllocator, MostProbableAllocator, PriorMeanAllocator):
-    _cls.OPTION_HELP = {**_PRIOR_HELP, **JointAllocator.OPTION_HELP}
+    _cls.OPTION_HELP = dict(JointAllocator.OPTION_HELP)  # the prior is the scenario's
     _cls.__init__.__signature__ = _signature(_cls)

@@ -64,10 +64,7 @@ def allocator_observes(name: str) -> bool:
 
 def allocator_option_help(name: str) -> dict[str, str]:
     """One line of help per option, from the class's `OPTION_HELP` mapping if it has one."""
-    helps = dict(getattr(_resolve(name), "OPTION_HELP", {}))
-    if allocator_observes(name):
-        helps.pop("prior", None)  # given by the scenario, not an option
-    return helps
+    return dict(getattr(_resolve(name), "OPTION_HELP", {}))
 
 
 def allocator_presets(name: str) -> dict[str, dict]:
