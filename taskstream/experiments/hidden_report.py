@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..allocators import allocator_observes
 from .document import Block, table
+from .spec import observes
 from .stats import Interval, mean_interval, paired_difference
 
 BELIEF, CERTAINTY, PRIOR, POMDP = "belief-search", "most-probable", "prior-mean", "pomdp-optimal"
@@ -33,13 +33,6 @@ BELIEF_STEPS = (1, 5, 10, 20, 30)
 RESAMPLES = 4000
 
 
-def _observes(name: str) -> bool:
-    try:
-        return allocator_observes(name)
-    except ValueError:
-        return False
-
-
 def is_hidden(cell) -> bool:
     return cell.rows[0].get("hidden_type") is not None
 
@@ -52,7 +45,7 @@ def roles(members: list) -> dict[str, object]:
         if name in ROLE_NAMES and name not in out:
             out[name] = cell
     oracle = [c for c in members if c.rows[0]["allocator_name"] == "oracle"]
-    oracle = oracle or [c for c in members if not _observes(c.rows[0]["allocator_name"])]
+    oracle = oracle or [c for c in members if not observes(c.rows[0]["allocator_name"])]
     if oracle:
         out["oracle"] = oracle[0]
     return out

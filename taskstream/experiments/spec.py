@@ -64,9 +64,9 @@ TOP_KEYS = ("experiment", "allocator", "scenario")
 _NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
-def _observes(name: str) -> bool:
+def observes(name: str) -> bool:
     """Whether the allocator plans for a hidden human (False for a name that does not
-    resolve: building it reports that, naming the key)."""
+    resolve: building it reports that, naming the key). The report reads roles by it."""
     try:
         return allocator_observes(name)
     except ValueError:
@@ -397,7 +397,7 @@ class _Checker:
         members = [a for a in allocators if a.label in ordered]
         for allocator in members:
             self.published_fits(allocator, allocators.index(allocator), name, config.n)
-            if hidden is None and _observes(allocator.name):
+            if hidden is None and observes(allocator.name):
                 fail(
                     "allocators",
                     f"{allocator.label!r} plans for a hidden human; allowed: its scenarios "
@@ -484,13 +484,12 @@ class _Checker:
             index = spec.allocators.index(allocator)
             path = ("allocator", index)
             try:
-                observes = _observes(allocator.name)
                 make_allocator(
                     allocator.name,
                     ConveyorModel(scenario.config),
                     seed=0,
                     preset=allocator.preset,
-                    prior=scenario.hidden if observes else None,
+                    prior=scenario.hidden if observes(allocator.name) else None,
                     **allocator.options_dict,
                 )
             except ValueError as err:
