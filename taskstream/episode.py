@@ -9,7 +9,7 @@ environment: comparisons across allocators are paired.
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -150,6 +150,8 @@ def run_episode(
         if regimes is not None and s[REGIME] != regimes[t]:
             s[REGIME] = regimes[t]
             state = model.decode(s)
+            if seen is not None:  # the regime is seen: an observer meets the same one
+                seen = replace(seen, regime=state.regime)
         packed_before_last = state.packed
         tic = time.perf_counter()
         joint = allocator.act(seen if observes else state)

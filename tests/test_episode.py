@@ -226,3 +226,26 @@ def test_bad_inputs():
         run_episode(model, Scripted([("rest", "rest")] * 31), "paper", seed=0, horizon=31)
     with pytest.raises(ValueError, match="^arrivals"):
         run_episode(model, Scripted([]), "sometimes", seed=0)
+
+
+def test_an_observer_on_a_bursty_stream_sees_the_regime_a_full_state_allocator_sees():
+    bursty = {"process": "bursty", "calm": 0.4, "busy": 1.0, "to_busy": 0.2, "to_calm": 0.1}
+    model = ConveyorModel(ConveyorConfig(n=3, planner_arrivals=bursty))
+    seen, full = [], []
+
+    class Observer:
+        observes = True
+
+        def act(self, observation):
+            seen.append(observation.regime)
+            return ("rest", "rest")
+
+    class Full:
+        def act(self, state):
+            full.append(state.regime)
+            return ("rest", "rest")
+
+    run_episode(model, Observer(), bursty, seed=1)
+    run_episode(model, Full(), bursty, seed=1)
+    assert len(set(full)) == 2  # the regime changes in this trial
+    assert seen == full
