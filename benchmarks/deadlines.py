@@ -3,7 +3,7 @@
     python benchmarks/deadlines.py                     # 10,000 decisions at 0.01 s
     python benchmarks/deadlines.py --budget 0.1 --decisions 1000
 
-Plays trials (n = 5, the paper's arrival sequence) with MCTS under a `time_limit`,
+Plays trials (n = 5, the paper's arrival sequence) with each search under a `time_limit`,
 timing every `act(state)` call from outside, and prints the overshoot past the budget
 at the median, the 99th and 99.9th percentiles and the maximum. The target: the 99th
 percentile within the budget plus 2 ms. Compilation happens when the allocator is built,
@@ -52,6 +52,7 @@ def main() -> None:
     parser.add_argument("--budget", type=float, default=0.01, help="seconds a decision")
     parser.add_argument("--decisions", type=int, default=10_000)
     parser.add_argument("--n", type=int, default=5)
+    parser.add_argument("--searches", nargs="*", default=None, help="labels to run (all)")
     args = parser.parse_args()
     print(
         f"# deadlines — {platform.machine()}, {os.cpu_count()} cores, "
@@ -68,8 +69,11 @@ def main() -> None:
         ),
         "joint search": ("joint", {}),
         "joint search, 2 workers": ("joint", {"workers": 2}),
+        "lookahead": ("lookahead", {}),
     }
     for label, (name, options) in variants.items():
+        if args.searches and label not in args.searches:
+            continue
         allocator = ts.make_allocator(name, model, seed=0, time_limit=args.budget, **options)
         late = overshoots(model, allocator, args.decisions, args.budget) * 1000
         q = np.percentile(late, [50, 99, 99.9])

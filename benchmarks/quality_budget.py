@@ -33,6 +33,7 @@ SEARCHES = {
     "mcts-widened": ("mcts", dict(rollout="heuristic", widening=0.7, exploration=1.5)),
     "joint": ("joint", dict()),
     "joint-2-workers": ("joint", dict(workers=2)),
+    "lookahead": ("lookahead", dict()),
 }
 
 _SOLUTIONS: dict = {}

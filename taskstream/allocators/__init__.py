@@ -4,12 +4,14 @@ from .base import Allocator, AllocatorLike, ObservingAllocator
 from .belief_planners import BeliefSearchAllocator, MostProbableAllocator, PriorMeanAllocator
 from .heuristic import GreedyAllocator, HeuristicAllocator
 from .joint import JointAllocator
+from .lookahead import LookaheadAllocator
 from .mcts import MctsAllocator
 from .registry import (
     allocator_observes,
     allocator_option_help,
     allocator_options,
     allocator_presets,
+    check_allocator,
     make_allocator,
     register,
     registered_names,
@@ -21,6 +23,7 @@ register("greedy", GreedyAllocator)
 register("heuristic", HeuristicAllocator)
 register("mcts", MctsAllocator)
 register("joint", JointAllocator)
+register("lookahead", LookaheadAllocator)
 # The hidden human's planners (docs/hidden-human.md). The oracle is the joint search
 # itself: in a hidden-human trial an allocator that does not observe sees the state.
 register("oracle", JointAllocator)
@@ -59,6 +62,7 @@ __all__ = [
     "GreedyAllocator",
     "HeuristicAllocator",
     "JointAllocator",
+    "LookaheadAllocator",
     "MctsAllocator",
     "MostProbableAllocator",
     "ObservingAllocator",
@@ -67,6 +71,7 @@ __all__ = [
     "allocator_observes",
     "allocator_option_help",
     "allocator_presets",
+    "check_allocator",
     "allocator_options",
     "make_allocator",
     "register",

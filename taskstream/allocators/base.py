@@ -14,6 +14,8 @@ a hidden-human trial makes it an oracle.
 
 from __future__ import annotations
 
+import inspect
+from dataclasses import fields
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -68,3 +70,15 @@ class ObservingAllocator(Allocator):
 
     def act(self, observation: Observation) -> JointAction:
         raise NotImplementedError
+
+
+def options_signature(init, config_class) -> inspect.Signature:
+    """`init(model, seed=None, *, <every field of config_class>)`: for an allocator whose
+    `__init__(model, seed, **options)` hands its options to a settings dataclass, so that
+    the registry and the CLI list the options from the one place they are defined."""
+    head = list(inspect.signature(init).parameters.values())[:3]
+    options = [
+        inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default)
+        for f in fields(config_class)
+    ]
+    return inspect.Signature(head + options)

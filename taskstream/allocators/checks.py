@@ -25,3 +25,17 @@ def check_budget(iterations, time_limit) -> None:
         raise ValueError(f"iterations: got {iterations!r}; allowed: an integer >= 1")
     if time_limit is not None and not (is_real(time_limit) and 0 < time_limit < math.inf):
         raise ValueError(f"time_limit: got {time_limit!r}; allowed: seconds > 0")
+
+
+def check_learning(rounds, states, explore, seed) -> None:
+    """The learnt values' settings (`value_table.learn_values`), as the allocators name
+    them."""
+    for name, value, low in (
+        ("learn_rounds", rounds, 1),
+        ("learn_states", states, 1),
+        ("learn_seed", seed, 0),
+    ):
+        if not (is_int(value) and value >= low):
+            raise ValueError(f"{name}: got {value!r}; allowed: an integer >= {low}")
+    if not (is_real(explore) and 0 <= explore <= 1):
+        raise ValueError(f"learn_explore: got {explore!r}; allowed: a number from 0 to 1")

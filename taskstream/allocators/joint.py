@@ -10,20 +10,20 @@ the next decision starts from what this one learnt. The compiled loop is
 
 from __future__ import annotations
 
-import inspect
 import math
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from ..conveyor import ConveyorModel, ConveyorState
 from . import joint_search as js
-from .base import Allocator
+from .base import Allocator, options_signature
 from .checks import check_budget, is_int, is_real
+from .delivery import harmonic_tail
 from .joint_table import JointTable
-from .rules import SPEC_HEURISTIC, RuleSettings
+from .rules import RuleSettings, planning_rule
 
 ROLLOUTS = {"random": js.ROLLOUT_RANDOM, "heuristic": js.ROLLOUT_RULE}
 SELECTIONS = {"puct": js.SELECT_PUCT, "ucb": js.SELECT_UCB}
@@ -112,12 +112,7 @@ class JointConfig:
     def rule(self, horizon: int) -> RuleSettings:
         """The prior's and the rollouts' policy: Algorithm 1 with this rest threshold,
         resting when idle and never in the last `rest_stop` steps if so set."""
-        return replace(
-            SPEC_HEURISTIC,
-            rest_threshold=self.rest_threshold,
-            rest_when_idle=self.rest_when_idle,
-            last_rest=max(0, horizon - self.rest_stop) if self.rest_stop else None,
-        )
+        return planning_rule(horizon, self.rest_threshold, self.rest_when_idle, self.rest_stop)
 
     def vector(self, horizon: int) -> np.ndarray:
         opts = np.zeros(js.N_OPTS, dtype=np.float64)
@@ -311,7 +306,7 @@ class JointAllocator(Allocator):
         self.horizon = model.config.horizon
         self.opts = self.settings.vector(self.horizon)
         self.rule = self.settings.rule(self.horizon).vector()
-        self.tail = js.harmonic_tail(self.horizon)
+        self.tail = harmonic_tail(self.horizon)
         probe = JointTable(model.n_actions, 64)
         # The hash index has 4 to 8 slots a node (a power of two); count 8.
         self._node_bytes = (probe.nbytes - probe.index.nbytes) / probe.capacity + 8 * 8
@@ -480,15 +475,4 @@ class JointAllocator(Allocator):
 _OPTIONS = tuple(f.name for f in fields(JointConfig))
 
 
-def _signature() -> inspect.Signature:
-    """`JointAllocator(model, seed=None, *, <every JointConfig field>)`, so that the
-    registry and the CLI list the options from the one place they are defined."""
-    head = list(inspect.signature(JointAllocator.__init__).parameters.values())[:3]
-    options = [
-        inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default)
-        for f in fields(JointConfig)
-    ]
-    return inspect.Signature(head + options)
-
-
-JointAllocator.__init__.__signature__ = _signature()
+JointAllocator.__init__.__signature__ = options_signature(JointAllocator.__init__, JointConfig)

@@ -34,11 +34,12 @@ import math
 import numpy as np
 from numba import njit
 
-from ..conveyor.config import P_DELIVERY_REWARD, P_N, P_STEP_COST
+from ..conveyor.config import P_N
 from ..conveyor.kernel import ARRIVAL_RANDOM, sample_outcome_step, sample_step
 from ..conveyor.layout import MISSED, PACKED, STATE_SIZE, TIME_STEP
 from ..conveyor.masks import HUMAN, ROBOT, is_legal, is_useful
 from ..hidden.observation import is_hidden
+from .delivery import delivery_reward
 from .joint_table import C_BLOCKS, C_NODES, NONE
 from .rules import RANDOM_CELL, rule_choice
 
@@ -77,23 +78,6 @@ BACKUP_MAX = 1
 
 _HASH_PRIME = np.int64(1099511628211)
 _HASH_START = np.int64(1469598103934665603)
-
-
-@njit(cache=True, inline="always")
-def harmonic_tail(horizon):
-    """tail[k] = 1/k + ... + 1/horizon for k = 1..horizon, tail[horizon + 1] = 0."""
-    tail = np.zeros(horizon + 2, dtype=np.float64)
-    for k in range(horizon, 0, -1):
-        tail[k] = tail[k + 1] + 1.0 / k
-    return tail
-
-
-@njit(cache=True, inline="always")
-def delivery_reward(packed_before, after, p, tail):
-    """A step's reward scored by delivery (module docstring): -step_cost, plus R times the
-    harmonic tail from this step for each box packed in it."""
-    packed = after[PACKED] - packed_before
-    return -p[P_STEP_COST] + p[P_DELIVERY_REWARD] * packed * tail[after[TIME_STEP]]
 
 
 @njit(cache=True, inline="always")

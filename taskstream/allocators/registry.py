@@ -86,6 +86,28 @@ def make_allocator(
     `preset`: start from the options of a named preset ("spec", "boxpusher"). `prior`:
     the hidden human's types (`hidden.TraitPrior`), which an allocator that observes
     needs and any other refuses (it would see the full state)."""
+    factory, options = _checked(name, preset, prior, options)
+    if allocator_observes(name):
+        return factory(model, seed=seed, prior=prior, **options)
+    return factory(model, seed=seed, **options)
+
+
+def check_allocator(
+    name: str, model: ConveyorModel, *, preset: str | None = None, prior=None, **options
+) -> None:
+    """Raise what `make_allocator` would, without its cost where the allocator says how:
+    a class with a `check(model, **options)` classmethod (one that learns or solves when
+    built) is checked by it; any other is built."""
+    factory, checked = _checked(name, preset, prior, options)
+    if callable(getattr(factory, "check", None)):
+        factory.check(model, **checked)
+    else:
+        make_allocator(name, model, seed=0, preset=preset, prior=prior, **options)
+
+
+def _checked(name: str, preset: str | None, prior, options: dict) -> tuple[Callable, dict]:
+    """The factory of `name` and its options with the preset's under them; the checks
+    of names, presets, options and the prior that every allocator shares."""
     factory = _resolve(name)
     if preset is not None:
         presets = allocator_presets(name)
@@ -108,10 +130,9 @@ def make_allocator(
                 f"allocator {name!r}: plans for a hidden human and needs its prior; allowed: "
                 "a scenario with hidden = {...} (docs/hidden-human.md)"
             )
-        return factory(model, seed=seed, prior=prior, **options)
-    if prior is not None:
+    elif prior is not None:
         raise ValueError(
             f"allocator {name!r}: sees the full state, so it takes no prior (in a hidden-human "
             "trial it is an oracle)"
         )
-    return factory(model, seed=seed, **options)
+    return factory, options

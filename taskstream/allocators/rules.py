@@ -154,6 +154,20 @@ _SPEC_GREEDY_VECTOR = SPEC_GREEDY.vector()
 _SPEC_HEURISTIC_VECTOR = SPEC_HEURISTIC.vector()
 
 
+def planning_rule(
+    horizon: int, rest_threshold: float = 3.0, rest_when_idle: bool = True, rest_stop: int = 4
+) -> RuleSettings:
+    """The searches' prior, rollout and behaviour policy: Algorithm 1 resting at
+    `rest_threshold`, when idle (if so set) and never in the last `rest_stop` steps (0:
+    any time). The defaults are the joint search's."""
+    return replace(
+        SPEC_HEURISTIC,
+        rest_threshold=rest_threshold,
+        rest_when_idle=rest_when_idle,
+        last_rest=max(0, horizon - rest_stop) if rest_stop else None,
+    )
+
+
 def changed_options(settings: RuleSettings, base: RuleSettings) -> dict:
     """The fields of `settings` that differ from `base`, as allocator options."""
     return {k: v for k, v in asdict(settings).items() if v != getattr(base, k)}

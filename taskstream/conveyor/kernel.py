@@ -536,6 +536,17 @@ def enumerate_transitions(
     M must be at least `max_outcomes(n)`. Zero-probability outcomes are left out. Under
     the bursty planner model the regime's switch is one more independent outcome.
     """
+    return enumerate_outcomes(
+        s, robot_action, human_action, p, arrival, out_states, out_probs, out_events, True
+    )
+
+
+@njit(cache=True)
+def enumerate_outcomes(
+    s, robot_action, human_action, p, arrival, out_states, out_probs, out_events, merge
+):
+    """`enumerate_transitions`, its equal successors merged only if `merge`: an
+    expectation needs no merging, and merging costs a comparison of every pair."""
     n = belt_length(p)
     h_failed = np.empty(n + 1, dtype=np.int64)
     h_dest = np.empty(n + 1, dtype=np.int64)
@@ -570,7 +581,7 @@ def enumerate_transitions(
                     )
                     switch_regime(scratch, switched == 1)
                     slot = count
-                    for k in range(count):
+                    for k in range(count if merge else 0):
                         if row_equals(out_states, k, scratch):
                             slot = k
                             break

@@ -45,7 +45,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..allocators import allocator_observes, allocator_presets, make_allocator
+from ..allocators import allocator_observes, allocator_presets, check_allocator
 from ..conveyor import ConveyorConfig, ConveyorModel, arrivals_text, make_arrivals
 from ..conveyor.config import PRESETS as SCENARIO_PRESETS
 from ..conveyor.humans.population import Population
@@ -484,10 +484,9 @@ class _Checker:
             index = spec.allocators.index(allocator)
             path = ("allocator", index)
             try:
-                make_allocator(
+                check_allocator(
                     allocator.name,
                     ConveyorModel(scenario.config),
-                    seed=0,
                     preset=allocator.preset,
                     prior=scenario.hidden if observes(allocator.name) else None,
                     **allocator.options_dict,

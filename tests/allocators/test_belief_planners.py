@@ -22,8 +22,8 @@ from taskstream.allocators import (
     JointAllocator,
     MostProbableAllocator,
     PriorMeanAllocator,
+    delivery,
 )
-from taskstream.allocators import joint_search as js
 from taskstream.allocators.joint import JointConfig
 from taskstream.allocators.registry import allocator_option_help, allocator_options
 from taskstream.conveyor import ConveyorConfig, ConveyorModel
@@ -204,7 +204,7 @@ def test_a_walk_starts_from_the_drawn_types_own_hidden_part(config):
         visits, value, _, _ = engine.workers[0].root_arms()
         assert visits[putdown] > 0
         means.append(value[putdown] / visits[putdown])
-    reward = config.delivery_reward * js.harmonic_tail(config.horizon)[1]
+    reward = config.delivery_reward * delivery.harmonic_tail(config.horizon)[1]
     assert means[0] - means[1] > 0.5 * reward
 
 

@@ -16,6 +16,7 @@ import pytest
 from scipy.stats import chisquare
 
 import taskstream as ts
+from taskstream.allocators import delivery
 from taskstream.allocators import joint_search as js
 from taskstream.allocators.joint import JointAllocator, JointConfig
 from taskstream.allocators.joint_table import NONE, JointTable
@@ -77,7 +78,7 @@ def _trial_actions(model, allocator, seed, horizon=None):
 
 
 def test_harmonic_tail_is_the_sum_of_reciprocals():
-    tail = js.harmonic_tail(7)
+    tail = delivery.harmonic_tail(7)
     assert tail.shape == (9,)
     for k in range(1, 8):
         assert tail[k] == pytest.approx(sum(1.0 / j for j in range(k, 8)), abs=1e-12)
@@ -93,7 +94,7 @@ def test_delivery_scoring_sums_to_the_trials_total(name, options):
     to the sum of the kernel's own step rewards (odd reward scales, to catch a mix-up)."""
     config = ConveyorConfig(n=2, horizon=20, step_cost=0.7, delivery_reward=6.5, p_arrival=0.7)
     model = ConveyorModel(config)
-    tail = js.harmonic_tail(config.horizon)
+    tail = delivery.harmonic_tail(config.horizon)
     delivered = 0
     for seed in range(6):
         allocator = ts.make_allocator(name, model, seed=seed, **options)
@@ -102,7 +103,7 @@ def test_delivery_scoring_sums_to_the_trials_total(name, options):
         by_kernel = 0.0
         for step in record.trace:
             after = model.encode(step.next_state)
-            by_delivery += js.delivery_reward(step.state.packed, after, model.params, tail)
+            by_delivery += delivery.delivery_reward(step.state.packed, after, model.params, tail)
             by_kernel += kernel.step_reward(after, model.params)
         assert by_delivery == pytest.approx(record.total_reward, abs=1e-9)
         assert by_kernel == pytest.approx(record.total_reward, abs=1e-9)

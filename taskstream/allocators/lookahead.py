@@ -1,0 +1,190 @@
+"""Lookahead on learnt values: the allocator to pick for a cell (docs/lookahead.md).
+
+Before its first decision the allocator learns a value function for its configuration
+(`value_table`: fitted value iteration over sampled states, then rounds of sampling
+where the learnt values' own choices lead). A decision is then an exact expectimax:
+every useful joint action's expectation of the step's reward plus the learnt value
+after it, over every outcome of the step; the best of them are deepened to two steps
+(the learnt value after the second step, the best second action taken in each
+outcome) for as long as the budget allows, and the best deepened one is played.
+
+The search trees (`mcts`, `joint`) sample outcomes and value leaves by rollouts of
+Algorithm 1, whose bias more iterations do not remove (docs/performance.md); here no
+step is sampled, so the same state gives the same action and the decision's quality
+is the learnt values'.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..conveyor import ConveyorModel, ConveyorState
+from ..conveyor.kernel import ARRIVAL_RANDOM, enumerate_transitions, max_outcomes
+from ..conveyor.layout import STATE_SIZE
+from .base import Allocator, options_signature
+from .checks import check_learning, is_int, is_real
+from .delivery import harmonic_tail
+from .rules import RuleSettings, planning_rule
+from .value_table import action_values, deepened_part, learnt_values
+
+
+@dataclass(frozen=True)
+class LookaheadConfig:
+    """Settings of the lookahead; validated here."""
+
+    time_limit: float | None = None
+    deepen: int = 8
+    learn_rounds: int = 5
+    learn_states: int = 2000
+    learn_explore: float = 0.3
+    learn_seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.time_limit is not None and not (
+            is_real(self.time_limit) and 0 < self.time_limit < math.inf
+        ):
+            raise ValueError(f"time_limit: got {self.time_limit!r}; allowed: seconds > 0, or none")
+        if not (is_int(self.deepen) and self.deepen >= 0):
+            raise ValueError(f"deepen: got {self.deepen!r}; allowed: an integer >= 0")
+        check_learning(*self.learning())
+
+    def learning(self) -> tuple[int, int, float, int]:
+        """(rounds, states, explore, seed): what `learn_values` is given."""
+        return (self.learn_rounds, self.learn_states, self.learn_explore, self.learn_seed)
+
+
+@dataclass(frozen=True)
+class LookaheadStats:
+    """Why the lookahead chose what it chose."""
+
+    seconds: float
+    deepened: int
+    """Joint actions valued two steps deep (the rest one step)."""
+    best: tuple[tuple[str, str, float, float], ...]
+    """(robot, human, one-step value, two-step value or nan) of the best joint actions by
+    their one-step value, best first."""
+
+
+class LookaheadAllocator(Allocator):
+    """Exact one- and two-step expectimax on values learnt for the configuration
+    (docs/lookahead.md)."""
+
+    name = "lookahead"
+    OPTION_HELP = {
+        "time_limit": "seconds per decision: deepen the best actions while it lasts; none: "
+        "deepen `deepen` of them whatever it takes (reproducible)",
+        "deepen": "the most joint actions valued two steps deep, best one-step value first "
+        "(0: one step only)",
+        "learn_rounds": "rounds of learning, each sampling where the last round's values lead",
+        "learn_states": "distinct states sampled a time step a round",
+        "learn_explore": "chance that a sampled agent's action is drawn uniformly instead",
+        "learn_seed": "seed of the learning's own generator (the values are the same for "
+        "every trial)",
+    }
+
+    def __init__(self, model: ConveyorModel, seed: int | None = None, **options) -> None:
+        unknown = sorted(set(options) - set(_OPTIONS))
+        if unknown:
+            raise ValueError(
+                f"lookahead: unknown option(s) {', '.join(unknown)}; allowed: {', '.join(_OPTIONS)}"
+            )
+        self.settings = LookaheadConfig(**options)
+        self.horizon = model.config.horizon
+        self.rule: RuleSettings = planning_rule(self.horizon)
+        """The behaviour policy of the learning's first round."""
+        self.values = learnt_values(model.config, self.rule, self.settings.learning())
+        self.tail = harmonic_tail(self.horizon)
+        m = max_outcomes(model.n)
+        self._outer = (
+            np.empty((m, STATE_SIZE), dtype=np.int64),
+            np.empty(m, dtype=np.float64),
+            np.empty(m, dtype=np.int64),
+        )
+        self._inner = tuple(np.empty_like(a) for a in self._outer)
+        self._q = np.empty((model.n_actions, model.n_actions), dtype=np.float64)
+        self._finishing = 0.0002
+        """Seconds a deepened outcome takes (smoothed): one is not begun past the deadline
+        less this."""
+        self.last: LookaheadStats | None = None
+        super().__init__(model, seed)
+        self.decide(model.encode(model.initial_state()))  # compiles now, not in a budget
+
+    @classmethod
+    def check(cls, model: ConveyorModel, **options) -> None:
+        """Raise what building would, without learning (an experiment file's check)."""
+        LookaheadConfig(**options)
+
+    def __repr__(self) -> str:
+        s = self.settings
+        return f"LookaheadAllocator(n={self.model.n}, time_limit={s.time_limit}, deepen={s.deepen})"
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self.decisions = 0
+        """Decisions since the last reset."""
+        self.iterations_done = 0
+        """Joint actions deepened, summed over those decisions."""
+
+    def act(self, state: ConveyorState) -> tuple[int, int]:
+        start = time.perf_counter()  # a time budget counts from the call
+        return self.decide(self.model.encode(state), start)
+
+    def decide(self, row: np.ndarray, start: float | None = None) -> tuple[int, int]:
+        """The joint action (robot, human) for a kernel state row; a time budget runs from
+        `start` (default: now)."""
+        start = time.perf_counter() if start is None else start
+        s = self.settings
+        deadline = math.inf if s.time_limit is None else start + s.time_limit
+        p, keys = self.model.params, self.values
+        action_values(row, p, self.horizon, self.tail, *keys, self._q, *self._outer)
+        flat = self._q.ravel()
+        order = np.argsort(-flat, kind="stable")
+        order = order[np.isfinite(flat[order])]
+        deep = np.full(len(order), np.nan)
+        for i in range(min(s.deepen, len(order))):
+            if i > 0 and time.perf_counter() + self._finishing >= deadline:
+                break
+            value = self._deepened(row, *divmod(int(order[i]), self._q.shape[1]), deadline)
+            if value is None:
+                break
+            deep[i] = value
+        done = int(np.isfinite(deep).sum())
+        pick = int(order[int(np.nanargmax(deep))] if done > 1 else order[0])
+        robot, human = divmod(pick, self._q.shape[1])
+        names = self.model.action_names
+        self.last = LookaheadStats(
+            seconds=time.perf_counter() - start,
+            deepened=done,
+            best=tuple(
+                (names[a // len(names)], names[a % len(names)], float(flat[a]), float(d))
+                for a, d in zip(order[:5], deep[:5], strict=False)
+            ),
+        )
+        self.decisions += 1
+        self.iterations_done += done
+        return int(robot), int(human)
+
+    def _deepened(self, row, robot, human, deadline) -> float | None:
+        """The joint action's two-step value, or None if the deadline came first."""
+        states, probs, events = self._outer
+        p, (keys, sums, counts) = self.model.params, self.values
+        count = enumerate_transitions(row, robot, human, p, ARRIVAL_RANDOM, states, probs, events)
+        total = 0.0
+        for j in range(count):
+            tic = time.perf_counter()
+            if tic + self._finishing >= deadline:
+                return None
+            total += deepened_part(row, states, probs, j, j + 1, p, self.horizon, self.tail,
+                                   keys, sums, counts, *self._inner)  # fmt: skip
+            self._finishing = 0.8 * self._finishing + 0.2 * (time.perf_counter() - tic)
+        return total
+
+
+_OPTIONS = tuple(f.name for f in fields(LookaheadConfig))
+LookaheadAllocator.__init__.__signature__ = options_signature(
+    LookaheadAllocator.__init__, LookaheadConfig
+)

@@ -1,0 +1,183 @@
+"""The learnt values (value_table) and the lookahead on them (lookahead)."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+import taskstream as ts
+from taskstream.allocators import value_table as vt
+from taskstream.allocators.registry import allocator_option_help, allocator_options
+from taskstream.allocators.rules import planning_rule
+from taskstream.conveyor.layout import TIME_STEP
+from taskstream.exact import solve
+from tests.test_cli import check_episode_output, expected_total, run_main
+
+SMALL = dict(learn_rounds=2, learn_states=300)
+
+
+@pytest.fixture(autouse=True)
+def _own_cache(tmp_path, monkeypatch):
+    """Each test keeps its learnt tables in its own folder, and learns anew."""
+    monkeypatch.setenv("TASKSTREAM_CACHE", str(tmp_path / "cache"))
+    vt.learnt_values.cache_clear()
+    yield
+    vt.learnt_values.cache_clear()
+
+
+def _learn(model, rounds=2, states=300, explore=0.3, seed=0):
+    rule = planning_rule(model.config.horizon).vector()
+    return vt.learn_values(model, rule, rounds=rounds, states=states, explore=explore, seed=seed)
+
+
+def test_values_are_the_exact_optimum_when_every_state_is_sampled():
+    """n = 2 over 4 steps: every state the useful actions reach is sampled and the finest
+    key is the whole state, so fitted value iteration is dynamic programming: V* at
+    every one (whose maximum over all actions shows that the useful ones suffice)."""
+    config = ts.ConveyorConfig(n=2, horizon=4)
+    model = ts.ConveyorModel(config)
+    table = _learn(model, rounds=1, states=5000, explore=1.0)
+    solution = solve(config, v_star_only=True, keep_values=True)
+    rows, found = vt.sample_states(
+        model.encode(model.initial_state()), model.params, planning_rule(4).vector(), 4,
+        5000, 1.0, np.random.default_rng(0), vt.no_values(), vt.harmonic_tail(4),
+    )  # fmt: skip
+    assert (found < 5000).all()  # the sampler ran out of new states, not of room
+    assert found.sum() > 500
+    for t in range(4):
+        for row in rows[t, : found[t]]:
+            learnt = vt.learnt_value(*table, row, model.params, 4)
+            assert learnt == pytest.approx(solution.state_value(model.decode(row)), abs=1e-9)
+
+
+def test_the_last_decision_is_exactly_optimal():
+    """At the last step nothing follows, so the one-step expectation is exact."""
+    config = ts.ConveyorConfig(n=3, horizon=8)
+    model = ts.ConveyorModel(config)
+    solution = solve(config, v_star_only=True, keep_values=True)
+    allocator = ts.make_allocator("lookahead", model, seed=0, deepen=0, **SMALL)
+    for seed in range(10):
+        record = ts.run_episode(model, allocator, "bernoulli", seed=seed, trace=True)
+        last = record.trace[-1].state
+        robot, human = allocator.act(last)
+        assert solution.action_value(model, last, robot, human) == pytest.approx(
+            solution.state_value(last), abs=1e-9
+        )
+
+
+def test_it_comes_close_to_the_optimum():
+    """n = 3 over 12 steps, 30 trials: the summed regret against the exact Q* is small
+    (Algorithm 1 loses about a quarter of V* there)."""
+    config = ts.ConveyorConfig(n=3, horizon=12)
+    model = ts.ConveyorModel(config)
+    solution = solve(config, v_star_only=True, keep_values=True)
+    v_star = solution.values["bernoulli"]["optimal"][0]
+    allocator = ts.make_allocator("lookahead", model, seed=0, learn_rounds=3, learn_states=500)
+    heuristic = ts.make_allocator("heuristic", model, seed=0)
+    regrets = {"lookahead": [], "heuristic": []}
+    for name, inner in (("lookahead", allocator), ("heuristic", heuristic)):
+        for seed in range(30):
+            total = [0.0]
+
+            class Regret:
+                def act(self, state, inner=inner, total=total):
+                    robot, human = inner.act(state)
+                    best = solution.state_value(state)
+                    total[0] += best - solution.action_value(model, state, robot, human)
+                    return robot, human
+
+            inner.reset(seed)
+            ts.run_episode(model, Regret(), "bernoulli", seed=seed)
+            regrets[name].append(total[0])
+    assert np.mean(regrets["lookahead"]) < 0.02 * v_star
+    assert np.mean(regrets["lookahead"]) < 0.25 * np.mean(regrets["heuristic"])
+
+
+def test_learning_is_reproducible_and_seeded():
+    model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10))
+    first, again, other = _learn(model), _learn(model), _learn(model, seed=1)
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert not all(
+        a.shape == b.shape and np.array_equal(a, b) for a, b in zip(first, other, strict=True)
+    )
+
+
+def test_tables_are_kept_on_disk_and_loaded(tmp_path, monkeypatch):
+    config = ts.ConveyorConfig(n=3, horizon=10)
+    rule = planning_rule(10)
+    learnt = vt.learnt_values(config, rule, (2, 300, 0.3, 0))
+    kept = list((tmp_path / "cache").glob("values-*.npz"))
+    assert len(kept) == 1
+    vt.learnt_values.cache_clear()
+    loaded = vt.learnt_values(config, rule, (2, 300, 0.3, 0))
+    for a, b in zip(learnt, loaded, strict=True):
+        np.testing.assert_array_equal(a, b)
+    vt.learnt_values(config, rule, (2, 300, 0.3, 1))  # another seed: another table
+    assert len(list((tmp_path / "cache").glob("values-*.npz"))) == 2
+    monkeypatch.setenv("TASKSTREAM_CACHE", "off")
+    vt.learnt_values.cache_clear()
+    vt.learnt_values(config, rule, (1, 100, 0.3, 0))
+    assert len(list((tmp_path / "cache").glob("values-*.npz"))) == 2
+
+
+def test_decisions_are_reproducible_and_deepen_as_asked():
+    model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10))
+    a = ts.make_allocator("lookahead", model, seed=0, deepen=3, **SMALL)
+    b = ts.make_allocator("lookahead", model, seed=5, deepen=3, **SMALL)
+    ra = ts.run_episode(model, a, "bernoulli", seed=2, trace=True)
+    rb = ts.run_episode(model, b, "bernoulli", seed=2, trace=True)
+    actions = [[(s.robot_action, s.human_action) for s in r.trace] for r in (ra, rb)]
+    assert actions[0] == actions[1]
+    assert a.last.deepened == 3
+    assert a.iterations_done == 3 * a.decisions
+
+
+def test_a_time_budget_deepens_what_fits():
+    model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10))
+    allocator = ts.make_allocator("lookahead", model, seed=0, time_limit=0.5, **SMALL)
+    row = model.encode(model.initial_state())
+    allocator.decide(row)
+    assert 1 <= allocator.last.deepened <= allocator.settings.deepen
+    assert row[TIME_STEP] == 0
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        (dict(deepen=-1), "deepen: got -1; allowed: an integer >= 0"),
+        (dict(time_limit=0), "time_limit: got 0; allowed: seconds > 0, or none"),
+        (dict(learn_rounds=0), "learn_rounds: got 0; allowed: an integer >= 1"),
+        (dict(learn_states=1.5), "learn_states: got 1.5; allowed: an integer >= 1"),
+        (dict(learn_explore=2), "learn_explore: got 2; allowed: a number from 0 to 1"),
+        (dict(learn_seed=-1), "learn_seed: got -1; allowed: an integer >= 0"),
+        (
+            dict(depth=2),
+            "allocator 'lookahead': unknown option(s) depth; allowed: time_limit, "
+            "deepen, learn_rounds",
+        ),
+    ],
+)
+def test_bad_options_are_refused_in_one_line(options, message):
+    model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10))
+    with pytest.raises(ValueError, match="^" + re.escape(message)):
+        ts.make_allocator("lookahead", model, **options)
+
+
+def test_options_are_listed_with_help():
+    options = allocator_options("lookahead")
+    assert options["deepen"] == 8 and options["time_limit"] is None
+    assert set(allocator_option_help("lookahead")) == set(options)
+
+
+def test_the_cli_plays_it(capsys):
+    options = dict(learn_rounds=1, learn_states=200, deepen=2)
+    code, out, err = run_main(
+        ["episode", "--allocator", "lookahead", "--n", "3", "--learn-rounds", "1",
+         "--learn-states", "200", "--deepen", "2"],
+        capsys,
+    )  # fmt: skip
+    assert code == 0 and err == ""
+    check_episode_output(out, 3, 30, expected_total(3, 30, allocator="lookahead", **options))
