@@ -34,6 +34,8 @@ SEARCHES = {
     "joint": ("joint", dict()),
     "joint-2-workers": ("joint", dict(workers=2)),
     "lookahead": ("lookahead", dict()),
+    "lookahead-one-step": ("lookahead", dict(deepen=0)),
+    "lookahead-deepen-all": ("lookahead", dict(deepen=10_000)),  # as many as the budget allows
 }
 
 _SOLUTIONS: dict = {}

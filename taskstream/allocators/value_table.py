@@ -356,6 +356,7 @@ def learn_values(
     states: int,
     explore: float,
     seed: int,
+    on_round=None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The learnt table (keys, sums, counts) of `model`, from trajectories of its start.
 
@@ -363,7 +364,8 @@ def learn_values(
     last round's learnt values (the states its own choices lead to, which the last fit
     may have valued wrongly) and fits again on every round's states: approximate policy
     iteration. `states` a stage a round; `explore`: the chance that an agent's sampled
-    action is drawn uniformly instead."""
+    action is drawn uniformly instead. `on_round(round, fitted, table)`, if given, is
+    called after each round's fit (`benchmarks/learning.py` reports them)."""
     rng = np.random.default_rng(seed)
     params, horizon = model.params, model.config.horizon
     tail = harmonic_tail(horizon)
@@ -386,6 +388,8 @@ def learn_values(
         )
         fit(rows, found, params, horizon, tail, keys, sums, counts)
         table = (keys, sums, counts)
+        if on_round is not None:
+            on_round(len(sampled), int(found.sum()), table)
     used = int((table[0] != EMPTY).sum())
     return _compact(*table, _power_of_two(2 * used))
 

@@ -13,6 +13,8 @@ from taskstream.allocators.registry import allocator_option_help, allocator_opti
 from taskstream.allocators.rules import planning_rule
 from taskstream.conveyor.layout import TIME_STEP
 from taskstream.exact import solve
+from taskstream.experiments import ExperimentFileError, parse
+from taskstream.experiments.runner import run_experiment
 from tests.test_cli import check_episode_output, expected_total, run_main
 
 SMALL = dict(learn_rounds=2, learn_states=300)
@@ -181,3 +183,37 @@ def test_the_cli_plays_it(capsys):
     )  # fmt: skip
     assert code == 0 and err == ""
     check_episode_output(out, 3, 30, expected_total(3, 30, allocator="lookahead", **options))
+
+
+LOOKAHEAD_FILE = """\
+[experiment]
+name = "learnt"
+seed = 1
+trials = 2
+
+[[allocator]]
+name = "lookahead"
+options = { deepen = 2, learn_states = 100 }
+
+[[scenario]]
+name = "n4"
+n = 4
+horizon = 6
+"""
+
+
+def test_an_experiment_file_checks_it_without_learning(tmp_path):
+    spec = parse(LOOKAHEAD_FILE, source="learnt.toml")
+    assert spec.allocators[0].options_dict == {"deepen": 2, "learn_states": 100}
+    assert not (tmp_path / "cache").exists()  # nothing learnt, nothing kept
+    with pytest.raises(
+        ExperimentFileError, match=r"learnt.toml:8: allocator\[0\].options.deepen: deepen: got -2"
+    ):
+        parse(LOOKAHEAD_FILE.replace("deepen = 2", "deepen = -2"), source="learnt.toml")
+
+
+def test_an_experiment_runs_it_and_keeps_the_table(tmp_path):
+    spec = parse(LOOKAHEAD_FILE, source="learnt.toml")
+    summary = run_experiment(spec, tmp_path / "learnt.sqlite", jobs=1, progress=False)
+    assert (summary.finished, summary.failed) == (2, ())
+    assert len(list((tmp_path / "cache").glob("values-*.npz"))) == 1

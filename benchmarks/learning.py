@@ -1,0 +1,122 @@
+"""How the lookahead's values are learnt: each round's fit, and the decisions they give.
+
+    python benchmarks/learning.py --n 5 --trials 40
+    python benchmarks/learning.py --n 9 --rounds 3 --states 1000 --trials 0
+
+Learns the values of `ConveyorConfig(n)` round by round (value_table.learn_values),
+printing after each round the seconds, the states fitted and the learnt value of the
+start state. Where the exact solver fits (n <= 6 by default), it also prints V* and the
+*regret* of the one-step choice on each round's values: V*(s) - Q*(s, a) summed over a
+trial, whose mean is that policy's expected gap below V* (docs/performance.md). Then,
+on the final values, the regret and the time a decision of the lookahead for each
+`--deepen`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import taskstream as ts
+from taskstream.allocators import value_table as vt
+from taskstream.allocators.delivery import harmonic_tail
+from taskstream.allocators.rules import planning_rule
+from taskstream.conveyor.kernel import max_outcomes
+from taskstream.conveyor.layout import STATE_SIZE
+from taskstream.exact import solve
+
+
+def _regret(model, solution, choose, trials: int) -> tuple[float, float]:
+    """Mean and 95% half-width of the summed regret of `choose(state)` over trials."""
+    totals = []
+    for seed in range(trials):
+        total = [0.0]
+
+        class Regret:
+            def act(self, state, total=total):
+                robot, human = choose(state)
+                total[0] += solution.state_value(state) - solution.action_value(
+                    model, state, robot, human
+                )
+                return robot, human
+
+        ts.run_episode(model, Regret(), "bernoulli", seed=seed)
+        totals.append(total[0])
+    totals = np.array(totals)
+    half = 1.96 * totals.std(ddof=1) / np.sqrt(len(totals)) if len(totals) > 1 else np.nan
+    return float(totals.mean()), float(half)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--n", type=int, default=5)
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--states", type=int, default=2000)
+    parser.add_argument("--explore", type=float, default=0.3)
+    parser.add_argument("--trials", type=int, default=40, help="trials a regret (0: none)")
+    parser.add_argument("--deepen", type=int, nargs="*", default=[0, 2, 4, 8])
+    parser.add_argument("--exact-up-to", type=int, default=6, help="largest n solved for V*")
+    args = parser.parse_args()
+    config = ts.ConveyorConfig(n=args.n)
+    model = ts.ConveyorModel(config)
+    p, horizon = model.params, config.horizon
+    start = model.encode(model.initial_state())
+    solution = None
+    if args.trials and args.n <= args.exact_up_to:
+        solution = solve(config, v_star_only=True, keep_values=True)
+        print(f"n = {args.n}: V* = {solution.values['bernoulli']['optimal'][0]:.4f}")
+    tail = harmonic_tail(horizon)
+    m = max_outcomes(args.n)
+    buffers = (np.empty((m, STATE_SIZE), dtype=np.int64), np.empty(m), np.empty(m, np.int64))
+
+    print("| round | seconds | states fitted | value of the start state | one-step regret |")
+    print("|---|---|---|---|---|")
+    clock = [time.perf_counter()]
+
+    def report(k, fitted, table):
+        seconds = time.perf_counter() - clock[0]
+        regret = ""
+        if solution is not None:
+
+            def choose(state):
+                _, robot, human = vt.best_backup(
+                    model.encode(state), p, horizon, tail, *table, *buffers
+                )
+                return int(robot), int(human)
+
+            mean, half = _regret(model, solution, choose, args.trials)
+            regret = f"{mean:.3f} ± {half:.3f}"
+        value = vt.learnt_value(*table, start, p, horizon)
+        print(f"| {k} | {seconds:.0f} | {fitted:,} | {value:.2f} | {regret} |", flush=True)
+        clock[0] = time.perf_counter()
+
+    vt.learn_values(model, planning_rule(horizon).vector(), rounds=args.rounds,
+                    states=args.states, explore=args.explore, seed=0, on_round=report)  # fmt: skip
+    if solution is None:
+        return
+    print()
+    print("| deepen | regret | % of V* | ms a decision (mean, p99) |")
+    print("|---|---|---|---|")
+    v_star = solution.values["bernoulli"]["optimal"][0]
+    for deepen in args.deepen:
+        allocator = ts.make_allocator(
+            "lookahead", model, learn_rounds=args.rounds, learn_states=args.states,
+            learn_explore=args.explore, deepen=deepen,
+        )  # fmt: skip
+        seconds = []
+
+        def choose(state, allocator=allocator, seconds=seconds):
+            action = allocator.act(state)
+            seconds.append(allocator.last.seconds)
+            return action
+
+        mean, half = _regret(model, solution, choose, args.trials)
+        ms = 1000 * np.array(seconds)
+        print(f"| {deepen} | {mean:.3f} ± {half:.3f} | {100 * mean / v_star:.2f}% | "
+              f"{ms.mean():.1f}, {np.percentile(ms, 99):.1f} |", flush=True)  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
