@@ -2,6 +2,7 @@
 
     python benchmarks/learning.py --n 5 --trials 40
     python benchmarks/learning.py --n 9 --rounds 3 --states 1000 --trials 0
+    python benchmarks/learning.py --n 5 --preset boxpusher
 
 Learns the values of `ConveyorConfig(n)` round by round (value_table.learn_values),
 printing after each round the seconds, the states fitted and the learnt value of the
@@ -52,6 +53,7 @@ def _regret(model, solution, choose, trials: int) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--n", type=int, default=5)
+    parser.add_argument("--preset", default="spec", choices=("spec", "boxpusher"))
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--states", type=int, default=2000)
     parser.add_argument("--explore", type=float, default=0.3)
@@ -59,14 +61,15 @@ def main() -> None:
     parser.add_argument("--deepen", type=int, nargs="*", default=[0, 2, 4, 8])
     parser.add_argument("--exact-up-to", type=int, default=6, help="largest n solved for V*")
     args = parser.parse_args()
-    config = ts.ConveyorConfig(n=args.n)
+    config = ts.ConveyorConfig.preset(args.preset, n=args.n)
     model = ts.ConveyorModel(config)
     p, horizon = model.params, config.horizon
     start = model.encode(model.initial_state())
     solution = None
     if args.trials and args.n <= args.exact_up_to:
         solution = solve(config, v_star_only=True, keep_values=True)
-        print(f"n = {args.n}: V* = {solution.values['bernoulli']['optimal'][0]:.4f}")
+        v_star = solution.values["bernoulli"]["optimal"][0]
+        print(f"n = {args.n} ({args.preset}): V* = {v_star:.4f}")
     tail = harmonic_tail(horizon)
     m = max_outcomes(args.n)
     buffers = (np.empty((m, STATE_SIZE), dtype=np.int64), np.empty(m), np.empty(m, np.int64))
@@ -92,8 +95,11 @@ def main() -> None:
         print(f"| {k} | {seconds:.0f} | {fitted:,} | {value:.2f} | {regret} |", flush=True)
         clock[0] = time.perf_counter()
 
-    vt.learn_values(model, planning_rule(horizon).vector(), rounds=args.rounds,
-                    states=args.states, explore=args.explore, seed=0, on_round=report)  # fmt: skip
+    rule = planning_rule(horizon)
+    table = vt.learn_values(model, rule.vector(), rounds=args.rounds, states=args.states,
+                            explore=args.explore, seed=0, on_round=report)  # fmt: skip
+    # Kept where the lookahead's own learning looks, so the allocators below use it.
+    vt.keep_values(config, rule, (args.rounds, args.states, args.explore, 0), table)
     if solution is None:
         return
     print()

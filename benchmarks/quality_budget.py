@@ -139,6 +139,11 @@ def main() -> None:
                 f"{half:.2f} | {100 * gaps.mean() / scale:.1f}% | {len(gaps)} |",
                 flush=True,
             )
+            if args.arrivals != "bernoulli":
+                reference = "" if np.isnan(rows[:, 1]).any() else (
+                    f" (the optimal allocator's {np.mean(rows[:, 1]):.2f})"
+                )  # fmt: skip
+                print(f"  {search}: mean total reward {rows[:, 0].mean():.2f}{reference}")
             returns[search] = rows[:, 0] if args.arrivals != "bernoulli" else -gaps
         _print_paired(returns, budget)
 

@@ -29,7 +29,7 @@ from .base import Allocator, options_signature
 from .checks import check_learning, is_int, is_real
 from .delivery import harmonic_tail
 from .rules import RuleSettings, planning_rule
-from .value_table import action_values, deepened_part, learnt_values
+from .value_table import MAX_HORIZON, action_values, deepened_part, learnt_values
 
 
 @dataclass(frozen=True)
@@ -93,6 +93,7 @@ class LookaheadAllocator(Allocator):
                 f"lookahead: unknown option(s) {', '.join(unknown)}; allowed: {', '.join(_OPTIONS)}"
             )
         self.settings = LookaheadConfig(**options)
+        self.check(model, **options)
         self.horizon = model.config.horizon
         self.rule: RuleSettings = planning_rule(self.horizon)
         """The behaviour policy of the learning's first round."""
@@ -106,17 +107,29 @@ class LookaheadAllocator(Allocator):
         )
         self._inner = tuple(np.empty_like(a) for a in self._outer)
         self._q = np.empty((model.n_actions, model.n_actions), dtype=np.float64)
-        self._finishing = 0.0002
-        """Seconds a deepened outcome takes (smoothed): one is not begun past the deadline
-        less this."""
+        limit = self.settings.time_limit
+        self._most_finishing = math.inf if limit is None else limit / 4
+        self._finishing = 0.0
+        """Seconds a deepened outcome takes (smoothed, at most a quarter of the budget):
+        one is not begun past the deadline less this."""
         self.last: LookaheadStats | None = None
         super().__init__(model, seed)
-        self.decide(model.encode(model.initial_state()))  # compiles now, not in a budget
+        # Compile (or load) everything now, with no deadline, so no budget pays for it and
+        # the compile's seconds do not count as an outcome's.
+        self._decide(model.encode(model.initial_state()), time.perf_counter(), math.inf)
+        self._finishing = 0.0002
+        self.reset(seed)
 
     @classmethod
     def check(cls, model: ConveyorModel, **options) -> None:
         """Raise what building would, without learning (an experiment file's check)."""
         LookaheadConfig(**options)
+        horizon = model.config.horizon
+        if horizon > MAX_HORIZON:
+            raise ValueError(
+                f"horizon: got {horizon}; allowed for the lookahead: at most {MAX_HORIZON} "
+                "(its learnt values' keys hold the time step)"
+            )
 
     def __repr__(self) -> str:
         s = self.settings
@@ -137,36 +150,38 @@ class LookaheadAllocator(Allocator):
         """The joint action (robot, human) for a kernel state row; a time budget runs from
         `start` (default: now)."""
         start = time.perf_counter() if start is None else start
-        s = self.settings
-        deadline = math.inf if s.time_limit is None else start + s.time_limit
+        limit = self.settings.time_limit
+        return self._decide(row, start, math.inf if limit is None else start + limit)
+
+    def _decide(self, row: np.ndarray, start: float, deadline: float) -> tuple[int, int]:
         p, keys = self.model.params, self.values
         action_values(row, p, self.horizon, self.tail, *keys, self._q, *self._outer)
-        flat = self._q.ravel()
+        # Human-major, as `best_backup` breaks ties: the lower human action, then robot.
+        flat = self._q.T.ravel()
         order = np.argsort(-flat, kind="stable")
         order = order[np.isfinite(flat[order])]
         deep = np.full(len(order), np.nan)
-        for i in range(min(s.deepen, len(order))):
-            if i > 0 and time.perf_counter() + self._finishing >= deadline:
-                break
-            value = self._deepened(row, *divmod(int(order[i]), self._q.shape[1]), deadline)
+        arms = self._q.shape[0]
+        for i in range(min(self.settings.deepen, len(order))):
+            human, robot = divmod(int(order[i]), arms)
+            value = self._deepened(row, robot, human, deadline)
             if value is None:
                 break
             deep[i] = value
         done = int(np.isfinite(deep).sum())
-        pick = int(order[int(np.nanargmax(deep))] if done > 1 else order[0])
-        robot, human = divmod(pick, self._q.shape[1])
+        human, robot = divmod(int(order[int(np.nanargmax(deep))] if done > 1 else order[0]), arms)
         names = self.model.action_names
         self.last = LookaheadStats(
             seconds=time.perf_counter() - start,
             deepened=done,
             best=tuple(
-                (names[a // len(names)], names[a % len(names)], float(flat[a]), float(d))
+                (names[a % arms], names[a // arms], float(flat[a]), float(d))
                 for a, d in zip(order[:5], deep[:5], strict=False)
             ),
         )
         self.decisions += 1
         self.iterations_done += done
-        return int(robot), int(human)
+        return robot, human
 
     def _deepened(self, row, robot, human, deadline) -> float | None:
         """The joint action's two-step value, or None if the deadline came first."""
@@ -180,7 +195,8 @@ class LookaheadAllocator(Allocator):
                 return None
             total += deepened_part(row, states, probs, j, j + 1, p, self.horizon, self.tail,
                                    keys, sums, counts, *self._inner)  # fmt: skip
-            self._finishing = 0.8 * self._finishing + 0.2 * (time.perf_counter() - tic)
+            spent = 0.8 * self._finishing + 0.2 * (time.perf_counter() - tic)
+            self._finishing = min(spent, self._most_finishing)
         return total
 
 

@@ -22,6 +22,7 @@ count of each. Every random draw comes from the Generator passed in.
 import fcntl
 import hashlib
 import os
+import warnings
 from functools import lru_cache
 from pathlib import Path
 
@@ -30,7 +31,7 @@ from numba import njit, prange
 
 from ..conveyor import ConveyorConfig, ConveyorModel
 from ..conveyor.config import P_N
-from ..conveyor.kernel import ARRIVAL_RANDOM, enumerate_outcomes, sample_step
+from ..conveyor.kernel import ARRIVAL_RANDOM, enumerate_outcomes, max_outcomes, sample_step
 from ..conveyor.layout import (
     BELT,
     HUMAN_FATIGUED,
@@ -80,10 +81,17 @@ def _popcount(x):
 
 @njit(cache=True)
 def state_key(s, p, level):
-    """The key of row `s` at `level` (0 finest .. LEVELS - 1 the time step alone)."""
+    """The key of row `s` at `level` (0 finest .. LEVELS - 1 the time step alone): its
+    fields in mixed radix, each capped below its radix, the level the last digit, so
+    that keys of different levels or time steps never coincide."""
+    return _fields(s, p, level) * 8 + level
+
+
+@njit(cache=True, inline="always")
+def _fields(s, p, level):
     n = np.int64(p[P_N])
     belt = s[BELT]
-    key = s[TIME_STEP] * 8 + level
+    key = s[TIME_STEP]
     if level == LEVELS - 1:
         return key
     tired = min(np.int64(get_tiredness(s) * 4.0 + 0.5), 31)
@@ -101,8 +109,7 @@ def state_key(s, p, level):
         key = key * 16 + since
         key = key * 32 + tired
         key = key * 1024 + (belt & 1023)
-        key = key * 8 + min(_popcount(belt >> 10), 7)
-        return key
+        return key * 8 + min(_popcount(belt >> 10), 7)
     if level == 3:
         key = key * 2 + s[HUMAN_HAS_BOX]
         key = key * 2 + s[ROBOT_HAS_BOX]
@@ -113,11 +120,15 @@ def state_key(s, p, level):
         key = key * 2 + (since == 0)
         key = key * 32 + tired
         key = key * 64 + (belt & 63)
-        key = key * 8 + min(_popcount(belt >> 6), 7)
-        return key
+        return key * 8 + min(_popcount(belt >> 6), 7)
     key = key * 8 + tired // 4
     key = key * 8 + min(_popcount(belt), 5)
     return key * 2 + (belt & 1)
+
+
+#: The longest horizon whose keys fit in int64 (the finest level takes 42 bits besides
+#: the time step).
+MAX_HORIZON = 2**20
 
 
 @njit(cache=True, inline="always")
@@ -193,16 +204,13 @@ def _random_useful(s, agent, p, rng):
 def sample_states(start, p, rule, horizon, per_stage, explore, rng, table, tail):
     """[horizon, per_stage, STATE_SIZE] states and [horizon] counts: distinct (by their
     finest key) states of each stage, from trajectories of the behaviour policy."""
-    m = (np.int64(p[P_N]) + 1) * 12  # kernel.max_outcomes
+    m = max_outcomes(np.int64(p[P_N]))
     out_states = np.empty((m, STATE_SIZE), dtype=np.int64)
     out_probs = np.empty(m, dtype=np.float64)
     out_events = np.empty(m, dtype=np.int64)
     states = np.zeros((horizon, per_stage, STATE_SIZE), dtype=np.int64)
     found = np.zeros(horizon, dtype=np.int64)
-    size = 1
-    while size < 4 * per_stage * horizon:
-        size *= 2
-    seen = np.full(size, EMPTY, dtype=np.int64)
+    seen = np.full(_power_of_two(4 * per_stage * horizon), EMPTY, dtype=np.int64)
     cur = np.empty(STATE_SIZE, dtype=np.int64)
     tries = 0
     while tries < 20 * per_stage and found[horizon - 1] < per_stage:
@@ -305,7 +313,7 @@ def fit(states, found, p, horizon, tail, keys, sums, counts):
     """Back the sampled states up from the last stage to the first (module docstring),
     adding each state's backed-up value under its keys at every level. A stage's
     backups read only the next stage's values, so they run on Numba's threads."""
-    m = (np.int64(p[P_N]) + 1) * 12  # kernel.max_outcomes
+    m = max_outcomes(np.int64(p[P_N]))
     for t in range(horizon - 1, -1, -1):
         best = np.empty(found[t], dtype=np.float64)
         for i in prange(found[t]):
@@ -341,7 +349,8 @@ def no_values() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.full(1, EMPTY, dtype=np.int64), np.zeros(1), np.zeros(1, dtype=np.int64)
 
 
-def _power_of_two(at_least: int) -> int:
+@njit(cache=True)
+def _power_of_two(at_least):
     size = 1
     while size < at_least:
         size *= 2
@@ -380,7 +389,7 @@ def learn_values(
         rows = np.zeros((horizon, max(1, found.max()), STATE_SIZE), dtype=np.int64)
         for t, r in enumerate(every):
             rows[t, : len(r)] = r
-        size = _power_of_two(2 * LEVELS * int(found.sum()))
+        size = int(_power_of_two(2 * LEVELS * int(found.sum())))
         keys, sums, counts = (
             np.full(size, EMPTY, dtype=np.int64),
             np.zeros(size),
@@ -391,7 +400,7 @@ def learn_values(
         if on_round is not None:
             on_round(len(sampled), int(found.sum()), table)
     used = int((table[0] != EMPTY).sum())
-    return _compact(*table, _power_of_two(2 * used))
+    return _compact(*table, int(_power_of_two(2 * used)))
 
 
 #: Bump when the learning or the keys change: tables kept on disk then no longer match.
@@ -407,6 +416,44 @@ def cache_directory() -> Path | None:
     return Path(where) if where else Path.home() / ".cache" / "taskstream"
 
 
+def _kept_path(config: ConveyorConfig, rule: RuleSettings, learning: tuple) -> Path | None:
+    """The file that keeps the table of (config, rule, learning), or None: keep none."""
+    folder = cache_directory()
+    if folder is None:
+        return None
+    params = ConveyorModel(config).params
+    digest = hashlib.sha256(
+        repr((config, params.tobytes(), rule, learning, LEARNER_VERSION, _code())).encode()
+    ).hexdigest()[:24]
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder / f"values-{digest}.npz"
+
+
+@lru_cache(maxsize=1)
+def _code() -> str:
+    """A digest of the source the values depend on (the scenario's rules and the
+    learning), so a table kept by other code is never read as this code's."""
+    root = Path(__file__).resolve().parents[1]
+    files = sorted((root / "conveyor").rglob("*.py")) + [
+        root / "allocators" / name for name in ("value_table.py", "rules.py", "delivery.py")
+    ]
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def keep_values(config: ConveyorConfig, rule: RuleSettings, learning: tuple, table) -> None:
+    """Keep a table learnt for (config, rule, learning) where `learnt_values` finds it
+    (written whole, then renamed: a crash never leaves half a table)."""
+    path = _kept_path(config, rule, learning)
+    if path is not None:
+        keys, sums, counts = table
+        partial = path.with_suffix(".partial.npz")
+        np.savez(partial, keys=keys, sums=sums, counts=counts)
+        os.replace(partial, path)
+
+
 @lru_cache(maxsize=4)
 def learnt_values(
     config: ConveyorConfig, rule: RuleSettings, learning: tuple[int, int, float, int]
@@ -414,27 +461,29 @@ def learnt_values(
     """`learn_values` of `config` with the rule `rule` and (rounds, states, explore, seed),
     kept for the last four asked in this process and, in `cache_directory()`, for every
     process: an experiment's trials, in whichever process, play the same configuration,
-    and learning takes a minute or more. The values depend on nothing else, so a kept
-    table is the one learning would make again."""
-    model = ConveyorModel(config)
+    and learning takes a minute or more. A kept table's name digests everything the
+    values depend on (the configuration, the rule, the learning's settings and seed, and
+    the source of the rules and the learning), so it is the one learning would make
+    again. A folder that cannot be written is warned of, and learning goes without."""
     rounds, states, explore, seed = learning
-    digest = hashlib.sha256(
-        repr((config, model.params.tobytes(), rule, learning, LEARNER_VERSION)).encode()
-    ).hexdigest()[:24]
-    folder = cache_directory()
-    if folder is None:
-        return learn_values(model, rule.vector(), rounds=rounds, states=states,
-                            explore=explore, seed=seed)  # fmt: skip
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"values-{digest}.npz"
-    with open(folder / f"values-{digest}.lock", "w") as lock:
+
+    def learn():
+        return learn_values(ConveyorModel(config), rule.vector(), rounds=rounds,
+                            states=states, explore=explore, seed=seed)  # fmt: skip
+
+    try:
+        path = _kept_path(config, rule, learning)
+        lock = None if path is None else open(path.with_suffix(".lock"), "w")  # noqa: SIM115
+    except OSError as err:
+        warnings.warn(f"learnt values: cannot keep them ({err}); learning without", stacklevel=2)
+        return learn()
+    if lock is None:
+        return learn()
+    with lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # another process learning the same waits, then loads
         if path.exists():
             with np.load(path) as kept:
                 return kept["keys"], kept["sums"], kept["counts"]
-        keys, sums, counts = learn_values(model, rule.vector(), rounds=rounds, states=states,
-                                          explore=explore, seed=seed)  # fmt: skip
-        partial = path.with_suffix(".partial.npz")
-        np.savez(partial, keys=keys, sums=sums, counts=counts)
-        os.replace(partial, path)
-        return keys, sums, counts
+        table = learn()
+        keep_values(config, rule, learning, table)
+        return table

@@ -445,7 +445,8 @@ def sample_step(s, out, robot_action, human_action, p, rng, arrival):
     )
 
 
-def max_outcomes(n: int) -> int:
+@njit(cache=True)
+def max_outcomes(n):
     """Upper bound on the distinct successors of one step: (fail + n cells) x 3 robot
     cells x 2 arrivals x 2 regime switches (the bursty planner model's)."""
     return (n + 1) * 3 * 2 * 2

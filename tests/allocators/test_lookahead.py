@@ -11,7 +11,7 @@ import taskstream as ts
 from taskstream.allocators import value_table as vt
 from taskstream.allocators.registry import allocator_option_help, allocator_options
 from taskstream.allocators.rules import planning_rule
-from taskstream.conveyor.layout import TIME_STEP
+from taskstream.conveyor.kernel import max_outcomes
 from taskstream.exact import solve
 from taskstream.experiments import ExperimentFileError, parse
 from taskstream.experiments.runner import run_experiment
@@ -119,16 +119,25 @@ def test_tables_are_kept_on_disk_and_loaded(tmp_path, monkeypatch):
         np.testing.assert_array_equal(a, b)
     vt.learnt_values(config, rule, (2, 300, 0.3, 1))  # another seed: another table
     assert len(list((tmp_path / "cache").glob("values-*.npz"))) == 2
+    made = (np.array([-1, 7]), np.array([0.0, 2.5]), np.array([0, 1]))
+    vt.keep_values(config, rule, (3, 300, 0.3, 0), made)  # as benchmarks/learning.py does
+    for a, b in zip(vt.learnt_values(config, rule, (3, 300, 0.3, 0)), made, strict=True):
+        np.testing.assert_array_equal(a, b)  # read, not learnt again
     monkeypatch.setenv("TASKSTREAM_CACHE", "off")
     vt.learnt_values.cache_clear()
     vt.learnt_values(config, rule, (1, 100, 0.3, 0))
-    assert len(list((tmp_path / "cache").glob("values-*.npz"))) == 2
+    assert len(list((tmp_path / "cache").glob("values-*.npz"))) == 3
 
 
-def test_decisions_are_reproducible_and_deepen_as_asked():
+def test_decisions_are_reproducible_and_deepen_as_asked(tmp_path, monkeypatch):
+    """Two allocators that learn apart (no table shared, in memory or on disk) make the
+    same decisions."""
     model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10))
     a = ts.make_allocator("lookahead", model, seed=0, deepen=3, **SMALL)
+    vt.learnt_values.cache_clear()
+    monkeypatch.setenv("TASKSTREAM_CACHE", str(tmp_path / "elsewhere"))
     b = ts.make_allocator("lookahead", model, seed=5, deepen=3, **SMALL)
+    assert a.values[0] is not b.values[0]
     ra = ts.run_episode(model, a, "bernoulli", seed=2, trace=True)
     rb = ts.run_episode(model, b, "bernoulli", seed=2, trace=True)
     actions = [[(s.robot_action, s.human_action) for s in r.trace] for r in (ra, rb)]
@@ -137,13 +146,34 @@ def test_decisions_are_reproducible_and_deepen_as_asked():
     assert a.iterations_done == 3 * a.decisions
 
 
-def test_a_time_budget_deepens_what_fits():
+def test_one_step_plays_the_learnt_values_best_action():
+    """deepen = 0 plays what the learning's own backup picks, ties broken alike."""
     model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10))
-    allocator = ts.make_allocator("lookahead", model, seed=0, time_limit=0.5, **SMALL)
+    allocator = ts.make_allocator("lookahead", model, seed=0, deepen=0, **SMALL)
+    record = ts.run_episode(model, allocator, "bernoulli", seed=4, trace=True)
+    m = max_outcomes(3)
+    buffers = (np.empty((m, 13), dtype=np.int64), np.empty(m), np.empty(m, dtype=np.int64))
+    names = model.action_names
+    for step in record.trace:
+        row = model.encode(step.state)
+        _, robot, human = vt.best_backup(
+            row, model.params, 10, vt.harmonic_tail(10), *allocator.values, *buffers
+        )
+        assert (step.robot_action, step.human_action) == (names[robot], names[human])
+
+
+def test_a_time_budget_binds_and_a_generous_one_deepens_all():
+    model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10))
     row = model.encode(model.initial_state())
-    allocator.decide(row)
-    assert 1 <= allocator.last.deepened <= allocator.settings.deepen
-    assert row[TIME_STEP] == 0
+    tight = ts.make_allocator("lookahead", model, seed=0, time_limit=1e-6, **SMALL)
+    robot, human = tight.decide(row)
+    assert tight.last.deepened == 0  # no outcome fits in a microsecond
+    assert (robot, human) == ts.make_allocator("lookahead", model, deepen=0, **SMALL).decide(row)
+    # The first decision compiled; its seconds must not hold back later budgets.
+    generous = ts.make_allocator("lookahead", model, seed=0, time_limit=2.0, **SMALL)
+    for _ in range(3):
+        generous.decide(row)
+        assert generous.last.deepened == generous.settings.deepen
 
 
 @pytest.mark.parametrize(
@@ -155,6 +185,7 @@ def test_a_time_budget_deepens_what_fits():
         (dict(learn_states=1.5), "learn_states: got 1.5; allowed: an integer >= 1"),
         (dict(learn_explore=2), "learn_explore: got 2; allowed: a number from 0 to 1"),
         (dict(learn_seed=-1), "learn_seed: got -1; allowed: an integer >= 0"),
+        (dict(horizon=2**21), "horizon: got 2097152; allowed for the lookahead: at most"),
         (
             dict(depth=2),
             "allocator 'lookahead': unknown option(s) depth; allowed: time_limit, "
@@ -163,7 +194,8 @@ def test_a_time_budget_deepens_what_fits():
     ],
 )
 def test_bad_options_are_refused_in_one_line(options, message):
-    model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10))
+    horizon = options.pop("horizon", 10)
+    model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=horizon))
     with pytest.raises(ValueError, match="^" + re.escape(message)):
         ts.make_allocator("lookahead", model, **options)
 
