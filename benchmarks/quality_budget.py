@@ -36,6 +36,7 @@ SEARCHES = {
     "lookahead": ("lookahead", dict()),
     "lookahead-one-step": ("lookahead", dict(deepen=0)),
     "lookahead-deepen-all": ("lookahead", dict(deepen=10_000)),  # as many as the budget allows
+    "lookahead-8-rounds": ("lookahead", dict(learn_rounds=8)),
 }
 
 _SOLUTIONS: dict = {}
