@@ -15,6 +15,7 @@ a hidden-human trial makes it an oracle.
 from __future__ import annotations
 
 import inspect
+import time
 from dataclasses import fields
 from typing import Protocol, runtime_checkable
 
@@ -48,6 +49,27 @@ class Allocator:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(n={self.model.n})"
+
+
+class SearchingAllocator(Allocator):
+    """Base class of the allocators that search from a kernel state row within a budget
+    (`search(row, start)`): `act` times the budget from its own call, and the counts of
+    decisions and of search work (`iterations_done`: iterations, or the lookahead's
+    deepened actions) start again at each `reset`."""
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self.decisions = 0
+        """Decisions since the last reset."""
+        self.iterations_done = 0
+        """Units of search work summed over those decisions (and workers)."""
+
+    def act(self, state: ConveyorState) -> tuple[int, int]:
+        start = time.perf_counter()  # a time budget counts from the call
+        return self.search(self.model.encode(state), start)
+
+    def search(self, row: np.ndarray, start: float | None = None) -> tuple[int, int]:
+        raise NotImplementedError
 
 
 class ObservingAllocator(Allocator):

@@ -38,9 +38,8 @@ from ..conveyor.layout import (
 )
 from ..hidden import BeliefFilter, Observation, TraitPrior
 from .base import JointAction, ObservingAllocator
+from .checks import check_known
 from .joint import JointAllocator, JointConfig, JointStats
-
-_JOINT_OPTIONS = tuple(f.name for f in fields(JointConfig))
 
 
 @njit(cache=True)
@@ -91,12 +90,7 @@ class _TypedSearch(ObservingAllocator):
         prior: TraitPrior | None = None,
         **options,
     ) -> None:
-        unknown = sorted(set(options) - set(_JOINT_OPTIONS))
-        if unknown:
-            raise ValueError(
-                f"{self.name}: unknown option(s) {', '.join(unknown)}; allowed: prior, "
-                f"{', '.join(_JOINT_OPTIONS)}"
-            )
+        check_known(self.name, options, JointConfig, listed=("prior",))
         self.engine = JointAllocator(model, seed, **options)
         """The search; its model is the scenario's, its parameters each decision's types'."""
         super().__init__(model, seed, prior=prior)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 
 import numpy as np
 
@@ -39,3 +40,15 @@ def check_learning(rounds, states, explore, seed) -> None:
             raise ValueError(f"{name}: got {value!r}; allowed: an integer >= {low}")
     if not (is_real(explore) and 0 <= explore <= 1):
         raise ValueError(f"learn_explore: got {explore!r}; allowed: a number from 0 to 1")
+
+
+def check_known(name: str, options: dict, config_class, listed: tuple[str, ...] = ()) -> None:
+    """Every option a field of the allocator's settings dataclass, or one line naming the
+    unknown ones and the allowed, `listed` (taken elsewhere) first: for a class built
+    directly, not through the registry."""
+    allowed = [*listed, *(f.name for f in fields(config_class))]
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ValueError(
+            f"{name}: unknown option(s) {', '.join(unknown)}; allowed: {', '.join(allowed)}"
+        )

@@ -13,14 +13,14 @@ from __future__ import annotations
 import math
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..conveyor import ConveyorModel, ConveyorState
+from ..conveyor import ConveyorModel
 from . import joint_search as js
-from .base import Allocator, options_signature
-from .checks import check_budget, is_int, is_real
+from .base import SearchingAllocator, options_signature
+from .checks import check_budget, check_known, is_int, is_real
 from .delivery import harmonic_tail
 from .joint_table import JointTable
 from .rules import RuleSettings, planning_rule
@@ -259,7 +259,7 @@ def _most_visited(visits: np.ndarray, values: np.ndarray) -> int:
     return int(order[0])
 
 
-class JointAllocator(Allocator):
+class JointAllocator(SearchingAllocator):
     """Two-level PUCT search over the human's and then the robot's action, with a
     transposition table kept across decisions (docs/joint.md)."""
 
@@ -295,11 +295,7 @@ class JointAllocator(Allocator):
     }
 
     def __init__(self, model: ConveyorModel, seed: int | None = None, **options) -> None:
-        unknown = sorted(set(options) - set(_OPTIONS))
-        if unknown:
-            raise ValueError(
-                f"joint: unknown option(s) {', '.join(unknown)}; allowed: {', '.join(_OPTIONS)}"
-            )
+        check_known("joint", options, JointConfig)
         if options.get("iterations") is None and options.get("time_limit") is None:
             options["iterations"] = 2000
         self.settings = JointConfig(**options)
@@ -349,14 +345,6 @@ class JointAllocator(Allocator):
             self._pool = ThreadPoolExecutor(len(self.workers), thread_name_prefix="joint")
         self._seen = None
         """Whether the tables' nodes are keyed by what the robot sees (None: no search yet)."""
-        self.decisions = 0
-        """Decisions since the last reset."""
-        self.iterations_done = 0
-        """Search iterations summed over those decisions (and workers)."""
-
-    def act(self, state: ConveyorState) -> tuple[int, int]:
-        start = time.perf_counter()  # a time budget counts from the call
-        return self.search(self.model.encode(state), start)
 
     def search(self, row: np.ndarray, start: float | None = None) -> tuple[int, int]:
         """Search from a kernel state row; return (robot, human) action indices.
@@ -470,9 +458,6 @@ class JointAllocator(Allocator):
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
-
-
-_OPTIONS = tuple(f.name for f in fields(JointConfig))
 
 
 JointAllocator.__init__.__signature__ = options_signature(JointAllocator.__init__, JointConfig)

@@ -18,18 +18,18 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..conveyor import ConveyorModel, ConveyorState
+from ..conveyor import ConveyorModel
 from ..conveyor.kernel import ARRIVAL_RANDOM, enumerate_transitions, max_outcomes
 from ..conveyor.layout import STATE_SIZE
-from .base import Allocator, options_signature
-from .checks import check_learning, is_int, is_real
+from .base import SearchingAllocator, options_signature
+from .checks import check_known, check_learning, is_int, is_real
 from .delivery import harmonic_tail
 from .rules import RuleSettings, planning_rule
-from .value_table import MAX_HORIZON, action_values, deepened_part, learnt_values
+from .value_table import MAX_HORIZON, action_values, deepened_outcome, learnt_values
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,7 @@ class LookaheadStats:
     their one-step value, best first."""
 
 
-class LookaheadAllocator(Allocator):
+class LookaheadAllocator(SearchingAllocator):
     """Exact one- and two-step expectimax on values learnt for the configuration
     (docs/lookahead.md)."""
 
@@ -87,13 +87,9 @@ class LookaheadAllocator(Allocator):
     }
 
     def __init__(self, model: ConveyorModel, seed: int | None = None, **options) -> None:
-        unknown = sorted(set(options) - set(_OPTIONS))
-        if unknown:
-            raise ValueError(
-                f"lookahead: unknown option(s) {', '.join(unknown)}; allowed: {', '.join(_OPTIONS)}"
-            )
+        check_known("lookahead", options, LookaheadConfig)
         self.settings = LookaheadConfig(**options)
-        self.check(model, **options)
+        _check_horizon(model)
         self.horizon = model.config.horizon
         self.rule: RuleSettings = planning_rule(self.horizon)
         """The behaviour policy of the learning's first round."""
@@ -116,7 +112,7 @@ class LookaheadAllocator(Allocator):
         super().__init__(model, seed)
         # Compile (or load) everything now, with no deadline, so no budget pays for it and
         # the compile's seconds do not count as an outcome's.
-        self._decide(model.encode(model.initial_state()), time.perf_counter(), math.inf)
+        self._search(model.encode(model.initial_state()), time.perf_counter(), math.inf)
         self._finishing = 0.0002
         self.reset(seed)
 
@@ -124,36 +120,20 @@ class LookaheadAllocator(Allocator):
     def check(cls, model: ConveyorModel, **options) -> None:
         """Raise what building would, without learning (an experiment file's check)."""
         LookaheadConfig(**options)
-        horizon = model.config.horizon
-        if horizon > MAX_HORIZON:
-            raise ValueError(
-                f"horizon: got {horizon}; allowed for the lookahead: at most {MAX_HORIZON} "
-                "(its learnt values' keys hold the time step)"
-            )
+        _check_horizon(model)
 
     def __repr__(self) -> str:
         s = self.settings
         return f"LookaheadAllocator(n={self.model.n}, time_limit={s.time_limit}, deepen={s.deepen})"
 
-    def reset(self, seed: int | None = None) -> None:
-        super().reset(seed)
-        self.decisions = 0
-        """Decisions since the last reset."""
-        self.iterations_done = 0
-        """Joint actions deepened, summed over those decisions."""
-
-    def act(self, state: ConveyorState) -> tuple[int, int]:
-        start = time.perf_counter()  # a time budget counts from the call
-        return self.decide(self.model.encode(state), start)
-
-    def decide(self, row: np.ndarray, start: float | None = None) -> tuple[int, int]:
+    def search(self, row: np.ndarray, start: float | None = None) -> tuple[int, int]:
         """The joint action (robot, human) for a kernel state row; a time budget runs from
         `start` (default: now)."""
         start = time.perf_counter() if start is None else start
         limit = self.settings.time_limit
-        return self._decide(row, start, math.inf if limit is None else start + limit)
+        return self._search(row, start, math.inf if limit is None else start + limit)
 
-    def _decide(self, row: np.ndarray, start: float, deadline: float) -> tuple[int, int]:
+    def _search(self, row: np.ndarray, start: float, deadline: float) -> tuple[int, int]:
         p, keys = self.model.params, self.values
         action_values(row, p, self.horizon, self.tail, *keys, self._q, *self._outer)
         # Human-major, as `best_backup` breaks ties: the lower human action, then robot.
@@ -193,14 +173,22 @@ class LookaheadAllocator(Allocator):
             tic = time.perf_counter()
             if tic + self._finishing >= deadline:
                 return None
-            total += deepened_part(row, states, probs, j, j + 1, p, self.horizon, self.tail,
-                                   keys, sums, counts, *self._inner)  # fmt: skip
+            total += probs[j] * deepened_outcome(row, states[j], p, self.horizon, self.tail,
+                                                 keys, sums, counts, *self._inner)  # fmt: skip
             spent = 0.8 * self._finishing + 0.2 * (time.perf_counter() - tic)
             self._finishing = min(spent, self._most_finishing)
         return total
 
 
-_OPTIONS = tuple(f.name for f in fields(LookaheadConfig))
+def _check_horizon(model: ConveyorModel) -> None:
+    horizon = model.config.horizon
+    if horizon > MAX_HORIZON:
+        raise ValueError(
+            f"horizon: got {horizon}; allowed for the lookahead: at most {MAX_HORIZON} "
+            "(its learnt values' keys hold the time step)"
+        )
+
+
 LookaheadAllocator.__init__.__signature__ = options_signature(
     LookaheadAllocator.__init__, LookaheadConfig
 )

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..conveyor import ConveyorModel, ConveyorState
+from ..conveyor import ConveyorModel
 from . import mcts_search as search
-from .base import Allocator
+from .base import SearchingAllocator
 from .checks import check_budget, is_int, is_real
 from .heuristic import RULE_OPTION_HELP
 from .mcts_search import best_root_action, init_tree, run_iterations
@@ -143,7 +143,7 @@ class RootStats:
     """(robot action, human action, visits, mean discounted return), most visited first."""
 
 
-class MctsAllocator(Allocator):
+class MctsAllocator(SearchingAllocator):
     """UCB1 tree search over the (n + 4)^2 joint actions (docs/scenario.md, "The paper's
     allocators"); `preset="boxpusher"` is the authors' one-level bandit."""
 
@@ -267,18 +267,6 @@ class MctsAllocator(Allocator):
         s = self.settings
         budget = f"iterations={s.iterations}" if s.iterations else f"time_limit={s.time_limit}"
         return f"MctsAllocator(n={self.model.n}, rollout={s.rollout!r}, {budget})"
-
-    def reset(self, seed: int | None = None) -> None:
-        super().reset(seed)
-        self.decisions = 0
-        """Decisions since the last reset."""
-        self.iterations_done = 0
-        """Search iterations summed over those decisions."""
-
-    def act(self, state: ConveyorState) -> tuple[int, int]:
-        start = time.perf_counter()  # a time budget counts from the call
-        root = self.model.encode(state)
-        return self.search(root, start)
 
     def search(self, root: np.ndarray, start: float | None = None) -> tuple[int, int]:
         """Search from a kernel state row; return the joint action as (robot, human) indices.

@@ -1,9 +1,9 @@
-"""Leaf values learnt offline, per configuration, by fitted value iteration.
+"""Values learnt offline, per configuration, by fitted value iteration.
 
-The joint search's rollouts follow Algorithm 1, so the values they report inherit its
+The tree searches' rollouts follow Algorithm 1, so the values they report inherit its
 mistakes (docs/performance.md): more iterations refine the estimate of the wrong
 quantity. This module learns a value function for one configuration before the first
-decision instead, and the search reads it at its leaves.
+decision instead; the lookahead (`lookahead`) decides on it.
 
 - **States.** Trajectories of a behaviour policy (the rule's action or, each agent
   apart, a uniformly drawn useful one) give up to `states` distinct states a stage.
@@ -249,29 +249,6 @@ def action_value(s, robot, human, p, horizon, tail, keys, sums, counts, out_stat
 
 
 @njit(cache=True)
-def best_backup(s, p, horizon, tail, keys, sums, counts, out_states, out_probs, out_events):
-    """(value, robot, human): the useful joint action of the largest one-step value
-    (`action_value`; ties to the lower human, then robot, action), and that value."""
-    n_actions = np.int64(p[P_N]) + 4
-    best = -np.inf
-    best_robot = n_actions - 1
-    best_human = n_actions - 1
-    for human in range(n_actions):
-        if not is_useful(s, HUMAN, human, p):
-            continue
-        for robot in range(n_actions):
-            if not is_useful(s, ROBOT, robot, p):
-                continue
-            q = action_value(s, robot, human, p, horizon, tail, keys, sums, counts, out_states,
-                             out_probs, out_events)  # fmt: skip
-            if q > best:
-                best = q
-                best_robot = robot
-                best_human = human
-    return best, best_robot, best_human
-
-
-@njit(cache=True)
 def action_values(s, p, horizon, tail, keys, sums, counts, q, out_states, out_probs, out_events):
     """Fill q [robot, human] with every useful joint action's one-step value
     (`action_value`; -inf: not useful)."""
@@ -289,23 +266,37 @@ def action_values(s, p, horizon, tail, keys, sums, counts, q, out_states, out_pr
 
 
 @njit(cache=True)
-def deepened_part(s, states, probs, first, last, p, horizon, tail, keys, sums, counts,
-                  out_states, out_probs, out_events):  # fmt: skip
-    """Outcomes `first` .. `last` - 1 (rows of `states`, with `probs`) of a joint action
-    in `s`, valued two steps deep: each one's probability times the step's delivery
-    reward plus, after it, the best one-step value (`best_backup`) instead of the learnt
-    value. Summed over all outcomes it is the action's two-step value; in parts, the
-    caller may stop between them."""
-    total = 0.0
-    for j in range(first, last):
-        nxt = states[j]
-        future = 0.0
-        if nxt[TIME_STEP] < horizon:
-            future = best_backup(
-                nxt, p, horizon, tail, keys, sums, counts, out_states, out_probs, out_events
-            )[0]
-        total += probs[j] * (delivery_reward(s[PACKED], nxt, p, tail) + future)
-    return total
+def best_backup(s, p, horizon, tail, keys, sums, counts, out_states, out_probs, out_events):
+    """(value, robot, human): the useful joint action of the largest one-step value
+    (`action_values`; ties to the lower human, then robot, action), and that value."""
+    n_actions = np.int64(p[P_N]) + 4
+    q = np.empty((n_actions, n_actions), dtype=np.float64)
+    action_values(s, p, horizon, tail, keys, sums, counts, q, out_states, out_probs, out_events)
+    best = -np.inf
+    best_robot = n_actions - 1
+    best_human = n_actions - 1
+    for human in range(n_actions):
+        for robot in range(n_actions):
+            if q[robot, human] > best:
+                best = q[robot, human]
+                best_robot = robot
+                best_human = human
+    return best, best_robot, best_human
+
+
+@njit(cache=True)
+def deepened_outcome(s, nxt, p, horizon, tail, keys, sums, counts, out_states, out_probs,
+                     out_events):  # fmt: skip
+    """One outcome `nxt` of a joint action in `s`, valued two steps deep: the step's
+    delivery reward plus, after it, the best one-step value (`best_backup`) instead of
+    the learnt value. Their expectation over the outcomes is the action's two-step
+    value; one at a time, the caller may stop between them."""
+    future = 0.0
+    if nxt[TIME_STEP] < horizon:
+        future = best_backup(
+            nxt, p, horizon, tail, keys, sums, counts, out_states, out_probs, out_events
+        )[0]
+    return delivery_reward(s[PACKED], nxt, p, tail) + future
 
 
 @njit(cache=True, parallel=True)
@@ -345,7 +336,8 @@ def _compact(keys, sums, counts, size):
 
 
 def no_values() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The empty table: the search then values its leaves by rollouts."""
+    """The empty table: the behaviour policy then follows the rule (learning's first
+    round)."""
     return np.full(1, EMPTY, dtype=np.int64), np.zeros(1), np.zeros(1, dtype=np.int64)
 
 
@@ -403,10 +395,6 @@ def learn_values(
     return _compact(*table, int(_power_of_two(2 * used)))
 
 
-#: Bump when the learning or the keys change: tables kept on disk then no longer match.
-LEARNER_VERSION = 1
-
-
 def cache_directory() -> Path | None:
     """Where learnt tables are kept between processes: $TASKSTREAM_CACHE, else
     ~/.cache/taskstream; TASKSTREAM_CACHE=off keeps none."""
@@ -423,7 +411,7 @@ def _kept_path(config: ConveyorConfig, rule: RuleSettings, learning: tuple) -> P
         return None
     params = ConveyorModel(config).params
     digest = hashlib.sha256(
-        repr((config, params.tobytes(), rule, learning, LEARNER_VERSION, _code())).encode()
+        repr((config, params.tobytes(), rule, learning, _code())).encode()
     ).hexdigest()[:24]
     folder.mkdir(parents=True, exist_ok=True)
     return folder / f"values-{digest}.npz"

@@ -166,13 +166,13 @@ def test_a_time_budget_binds_and_a_generous_one_deepens_all():
     model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10))
     row = model.encode(model.initial_state())
     tight = ts.make_allocator("lookahead", model, seed=0, time_limit=1e-6, **SMALL)
-    robot, human = tight.decide(row)
+    robot, human = tight.search(row)
     assert tight.last.deepened == 0  # no outcome fits in a microsecond
-    assert (robot, human) == ts.make_allocator("lookahead", model, deepen=0, **SMALL).decide(row)
+    assert (robot, human) == ts.make_allocator("lookahead", model, deepen=0, **SMALL).search(row)
     # The first decision compiled; its seconds must not hold back later budgets.
     generous = ts.make_allocator("lookahead", model, seed=0, time_limit=2.0, **SMALL)
     for _ in range(3):
-        generous.decide(row)
+        generous.search(row)
         assert generous.last.deepened == generous.settings.deepen
 
 
