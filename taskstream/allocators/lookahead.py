@@ -16,11 +16,14 @@ is the learnt values'.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..conveyor import ConveyorModel
 from ..conveyor.kernel import ARRIVAL_RANDOM, enumerate_transitions, max_outcomes
@@ -42,6 +45,7 @@ class LookaheadConfig:
     learn_states: int = 2000
     learn_explore: float = 0.3
     learn_seed: int = 0
+    workers: int = 1
 
     def __post_init__(self) -> None:
         if self.time_limit is not None and not (
@@ -50,6 +54,8 @@ class LookaheadConfig:
             raise ValueError(f"time_limit: got {self.time_limit!r}; allowed: seconds > 0, or none")
         if not (is_int(self.deepen) and self.deepen >= 0):
             raise ValueError(f"deepen: got {self.deepen!r}; allowed: an integer >= 0")
+        if not (is_int(self.workers) and 1 <= self.workers <= 64):
+            raise ValueError(f"workers: got {self.workers!r}; allowed: an integer from 1 to 64")
         check_learning(*self.learning())
 
     def learning(self) -> tuple[int, int, float, int]:
@@ -84,6 +90,8 @@ class LookaheadAllocator(SearchingAllocator):
         "learn_explore": "chance that a sampled agent's action is drawn uniformly instead",
         "learn_seed": "seed of the learning's own generator (the values are the same for "
         "every trial)",
+        "workers": "threads deepening actions at once, each taking the next best; the time "
+        "budget is the same (without one, the same decisions as one worker)",
     }
 
     def __init__(self, model: ConveyorModel, seed: int | None = None, **options) -> None:
@@ -101,19 +109,18 @@ class LookaheadAllocator(SearchingAllocator):
             np.empty(m, dtype=np.float64),
             np.empty(m, dtype=np.int64),
         )
-        self._inner = tuple(np.empty_like(a) for a in self._outer)
         self._q = np.empty((model.n_actions, model.n_actions), dtype=np.float64)
         limit = self.settings.time_limit
-        self._most_finishing = math.inf if limit is None else limit / 4
-        self._finishing = 0.0
-        """Seconds a deepened outcome takes (smoothed, at most a quarter of the budget):
-        one is not begun past the deadline less this."""
+        most_finishing = math.inf if limit is None else limit / 4
+        self._deepeners = [_Deepener(m, most_finishing) for _ in range(self.settings.workers)]
+        self._pool = None
         self.last: LookaheadStats | None = None
         super().__init__(model, seed)
         # Compile (or load) everything now, with no deadline, so no budget pays for it and
         # the compile's seconds do not count as an outcome's.
         self._search(model.encode(model.initial_state()), time.perf_counter(), math.inf)
-        self._finishing = 0.0002
+        for deepener in self._deepeners:
+            deepener.finishing = 0.0002
         self.reset(seed)
 
     @classmethod
@@ -124,7 +131,10 @@ class LookaheadAllocator(SearchingAllocator):
 
     def __repr__(self) -> str:
         s = self.settings
-        return f"LookaheadAllocator(n={self.model.n}, time_limit={s.time_limit}, deepen={s.deepen})"
+        return (
+            f"LookaheadAllocator(n={self.model.n}, time_limit={s.time_limit}, "
+            f"deepen={s.deepen}, workers={s.workers})"
+        )
 
     def search(self, row: np.ndarray, start: float | None = None) -> tuple[int, int]:
         """The joint action (robot, human) for a kernel state row; a time budget runs from
@@ -142,12 +152,19 @@ class LookaheadAllocator(SearchingAllocator):
         order = order[np.isfinite(flat[order])]
         deep = np.full(len(order), np.nan)
         arms = self._q.shape[0]
-        for i in range(min(self.settings.deepen, len(order))):
-            human, robot = divmod(int(order[i]), arms)
-            value = self._deepened(row, robot, human, deadline)
-            if value is None:
-                break
-            deep[i] = value
+        wanted = min(self.settings.deepen, len(order))
+        turns = itertools.count()  # the next best action to deepen, shared by the workers
+
+        def deepen(deepener: _Deepener) -> None:
+            while (i := next(turns)) < wanted:
+                human, robot = divmod(int(order[i]), arms)
+                value = deepener.value(row, robot, human, deadline, p, self.horizon, self.tail,
+                                       keys)  # fmt: skip
+                if value is None:
+                    return
+                deep[i] = value
+
+        self._each(deepen)
         done = int(np.isfinite(deep).sum())
         human, robot = divmod(int(order[int(np.nanargmax(deep))] if done > 1 else order[0]), arms)
         names = self.model.action_names
@@ -163,21 +180,56 @@ class LookaheadAllocator(SearchingAllocator):
         self.iterations_done += done
         return robot, human
 
-    def _deepened(self, row, robot, human, deadline) -> float | None:
+    def _each(self, job) -> None:
+        """Run `job(deepener)` for every worker, in threads when there are several."""
+        if len(self._deepeners) == 1:
+            job(self._deepeners[0])
+            return
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(len(self._deepeners), thread_name_prefix="lookahead")
+        for future in [self._pool.submit(job, d) for d in self._deepeners]:
+            future.result()
+
+
+class _Deepener:
+    """One worker's share of a decision's deepening: its buffers, and its own estimate of
+    the seconds an outcome takes."""
+
+    def __init__(self, m: int, most_finishing: float) -> None:
+        self.outer = (
+            np.empty((m, STATE_SIZE), dtype=np.int64),
+            np.empty(m, dtype=np.float64),
+            np.empty(m, dtype=np.int64),
+        )
+        self.inner = tuple(np.empty_like(a) for a in self.outer)
+        self.most_finishing = most_finishing
+        self.finishing = 0.0
+        """Seconds a deepened outcome takes (smoothed, at most a quarter of the budget):
+        one is not begun past the deadline less this."""
+
+    def value(self, row, robot, human, deadline, p, horizon, tail, table) -> float | None:
         """The joint action's two-step value, or None if the deadline came first."""
-        states, probs, events = self._outer
-        p, (keys, sums, counts) = self.model.params, self.values
+        states, probs, events = self.outer
+        keys, sums, counts = table
         count = enumerate_transitions(row, robot, human, p, ARRIVAL_RANDOM, states, probs, events)
         total = 0.0
         for j in range(count):
             tic = time.perf_counter()
-            if tic + self._finishing >= deadline:
+            if tic + self.finishing >= deadline:
                 return None
-            total += probs[j] * deepened_outcome(row, states[j], p, self.horizon, self.tail,
-                                                 keys, sums, counts, *self._inner)  # fmt: skip
-            spent = 0.8 * self._finishing + 0.2 * (time.perf_counter() - tic)
-            self._finishing = min(spent, self._most_finishing)
+            total += probs[j] * _deepened_outcome(row, states[j], p, horizon, tail, keys, sums,
+                                                  counts, *self.inner)  # fmt: skip
+            spent = 0.8 * self.finishing + 0.2 * (time.perf_counter() - tic)
+            self.finishing = min(spent, self.most_finishing)
         return total
+
+
+@njit(cache=True, nogil=True)
+def _deepened_outcome(s, nxt, p, horizon, tail, keys, sums, counts, out_states, out_probs,
+                      out_events):  # fmt: skip
+    """`deepened_outcome` without the GIL, so that workers deepen at once."""
+    return deepened_outcome(s, nxt, p, horizon, tail, keys, sums, counts, out_states,
+                            out_probs, out_events)  # fmt: skip
 
 
 def _check_horizon(model: ConveyorModel) -> None:

@@ -176,10 +176,33 @@ def test_a_time_budget_binds_and_a_generous_one_deepens_all():
         assert generous.last.deepened == generous.settings.deepen
 
 
+def test_workers_share_the_deepening_and_without_a_budget_decide_as_one():
+    """Two workers deepen the same actions as one (each the next best not yet taken), so
+    without a time budget their decisions and values are one worker's; with a generous
+    budget they deepen every action asked for, and a binding one stops both."""
+    model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10))
+    one = ts.make_allocator("lookahead", model, seed=0, deepen=6, **SMALL)
+    two = ts.make_allocator("lookahead", model, seed=0, deepen=6, workers=2, **SMALL)
+    records = [ts.run_episode(model, a, "bernoulli", seed=3, trace=True) for a in (one, two)]
+    actions = [[(s.robot_action, s.human_action) for s in r.trace] for r in records]
+    assert actions[0] == actions[1]
+    assert one.last.best == two.last.best  # the same values, to the last bit
+    assert two.iterations_done == 6 * two.decisions
+    row = model.encode(model.initial_state())
+    generous = ts.make_allocator("lookahead", model, time_limit=2.0, deepen=6, workers=2,
+                                 **SMALL)  # fmt: skip
+    assert generous.search(row) == one.search(row)
+    assert generous.last.deepened == 6
+    tight = ts.make_allocator("lookahead", model, time_limit=1e-6, workers=2, **SMALL)
+    tight.search(row)
+    assert tight.last.deepened == 0
+
+
 @pytest.mark.parametrize(
     "options, message",
     [
         (dict(deepen=-1), "deepen: got -1; allowed: an integer >= 0"),
+        (dict(workers=0), "workers: got 0; allowed: an integer from 1 to 64"),
         (dict(time_limit=0), "time_limit: got 0; allowed: seconds > 0, or none"),
         (dict(learn_rounds=0), "learn_rounds: got 0; allowed: an integer >= 1"),
         (dict(learn_states=1.5), "learn_states: got 1.5; allowed: an integer >= 1"),
