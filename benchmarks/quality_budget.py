@@ -11,7 +11,10 @@ Two measures, both paired on the same trials:
   trial's own outcomes, so it needs far fewer trials than comparing returns.
 - `--arrivals paper` (or another 0/1 sequence): each trial's return beside the optimal
   allocator's on the same seed (the V* policy, n <= 7), or beside `--bound` (the
-  clairvoyant bound of `taskstream optimal --bound-only`) where no solver fits.
+  clairvoyant bound of `taskstream optimal --bound-only`) where no solver fits. With
+  `--corrected`, each return is also corrected for its outcomes' luck
+  (`taskstream.experiments.corrected`: the same mean, a small fraction of the noise),
+  and the gaps are those of the corrected returns.
 
 Trials run in a pool of `--processes` (default 2), one decision budget per core; run it
 on an otherwise idle machine, since a time budget buys what the core gives.
@@ -27,6 +30,7 @@ import numpy as np
 
 import taskstream as ts
 from taskstream.exact import solve
+from taskstream.experiments.corrected import ReturnCorrector
 
 SEARCHES = {
     "mcts": ("mcts", dict(rollout="heuristic")),
@@ -68,9 +72,10 @@ class _Regret:
         return robot, human
 
 
-def _trials(job) -> list[tuple[float, float, float]]:
-    """(regret or return, optimal allocator's return or nan, iterations a decision)."""
-    config, search, budget, seeds, arrivals = job
+def _trials(job) -> list[tuple[float, ...]]:
+    """(regret or return, optimal allocator's return or nan, iterations a decision, and
+    the two returns corrected, or nan)."""
+    config, search, budget, seeds, arrivals, corrected = job
     model = ts.ConveyorModel(config)
     name, options = SEARCHES[search]
     allocator = ts.make_allocator(name, model, seed=0, time_limit=budget, **options)
@@ -80,19 +85,23 @@ def _trials(job) -> list[tuple[float, float, float]]:
         for seed in seeds:
             wrapped.reset(seed)
             ts.run_episode(model, wrapped, arrivals, seed=seed)
-            out.append((wrapped.total, np.nan, allocator.iterations_done / allocator.decisions))
+            per = allocator.iterations_done / allocator.decisions
+            out.append((wrapped.total, np.nan, per, np.nan, np.nan))
         return out
     optimal = None
     if config.n <= 7:
         optimal = ts.make_allocator("optimal", model, seed=0)
+    correct = ReturnCorrector(model, arrivals) if corrected else lambda record: np.nan
     for seed in seeds:
         allocator.reset(seed)
-        mine = ts.run_episode(model, allocator, arrivals, seed=seed).total_reward
-        best = np.nan
+        mine = ts.run_episode(model, allocator, arrivals, seed=seed, trace=corrected)
+        per = allocator.iterations_done / allocator.decisions
+        best, best_corrected = np.nan, np.nan
         if optimal is not None:
             optimal.reset(seed)
-            best = ts.run_episode(model, optimal, arrivals, seed=seed).total_reward
-        out.append((mine, best, allocator.iterations_done / allocator.decisions))
+            record = ts.run_episode(model, optimal, arrivals, seed=seed, trace=corrected)
+            best, best_corrected = record.total_reward, correct(record)
+        out.append((mine.total_reward, best, per, correct(mine), best_corrected))
     return out
 
 
@@ -106,7 +115,14 @@ def main() -> None:
     parser.add_argument("--arrivals", default="bernoulli")
     parser.add_argument("--bound", type=float, default=None, help="a clairvoyant bound to use")
     parser.add_argument("--processes", type=int, default=2)
+    parser.add_argument(
+        "--corrected",
+        action="store_true",
+        help="with a fixed sequence: gaps of returns corrected for the outcomes' luck",
+    )
     args = parser.parse_args()
+    if args.corrected and args.arrivals == "bernoulli":
+        parser.error("--corrected: for a fixed sequence (--arrivals); regrets need none")
     config = ts.ConveyorConfig.preset(args.preset, n=args.n)
     if args.arrivals == "bernoulli":
         tic = time.perf_counter()
@@ -122,10 +138,13 @@ def main() -> None:
         returns = {}
         for search in args.searches:
             parts = [seeds[i :: args.processes] for i in range(args.processes)]
-            jobs = [(config, search, budget, part, args.arrivals) for part in parts]
+            jobs = [(config, search, budget, part, args.arrivals, args.corrected) for part in parts]
             with ProcessPoolExecutor(args.processes) as pool:
                 rows = [row for result in pool.map(_trials, jobs) for row in result]
             rows = np.array(rows)
+            plain = rows[:, 0]
+            if args.corrected:
+                rows = rows[:, [3, 4, 2]]
             if args.arrivals == "bernoulli":
                 gaps, scale = rows[:, 0], v_star
             elif not np.isnan(rows[:, 1]).any():
@@ -144,7 +163,9 @@ def main() -> None:
                 reference = "" if np.isnan(rows[:, 1]).any() else (
                     f" (the optimal allocator's {np.mean(rows[:, 1]):.2f})"
                 )  # fmt: skip
-                print(f"  {search}: mean total reward {rows[:, 0].mean():.2f}{reference}")
+                which = "corrected" if args.corrected else "mean"
+                print(f"  {search}: {which} total reward {rows[:, 0].mean():.2f}{reference}"
+                      f" (plain returns {plain.mean():.2f})")  # fmt: skip
             returns[search] = rows[:, 0] if args.arrivals != "bernoulli" else -gaps
         _print_paired(returns, budget)
 
