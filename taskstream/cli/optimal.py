@@ -48,6 +48,13 @@ def add_parser(commands, argv: list[str]) -> None:
         default=None,
         help="with the bound: a looser upper bound over fewer states (docs/optimal.md)",
     )
+    parser.add_argument(
+        "--checkpoint",
+        default=None,
+        metavar="DIR",
+        help="with the bound: write each finished stage to DIR and resume from what DIR "
+        "holds, so that a long solve stopped anywhere goes on where it stopped",
+    )
     add_scenario_flags(parser)
     parser.set_defaults(handler=run)
 
@@ -58,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     bar = None if args.json else _ProgressBar()
     mb = args.max_memory_mb
     limit = MAX_SOLVE_BYTES if mb is None else mb * 2**20
-    bound_only = args.bound_only or args.relax is not None
+    bound_only = args.bound_only or args.relax is not None or args.checkpoint is not None
     try:
         if not bound_only and args.arrivals != "bernoulli":
             bound_only = estimated_bytes(config) > limit
@@ -68,7 +75,9 @@ def run(args: argparse.Namespace) -> int:
                 args.arrivals,
                 relax=args.relax,
                 max_bytes=MAX_BOUND_BYTES if mb is None else limit,
+                parallel=True,
                 progress=bar,
+                checkpoint=args.checkpoint,
             )
         else:
             values = exact_values(

@@ -20,10 +20,13 @@ column (tests/exact/test_clairvoyant.py); docs/optimal.md has the figures at n =
 
 from __future__ import annotations
 
+import hashlib
+import os
 import resource
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -285,6 +288,7 @@ def clairvoyant_bound(
     parallel: bool = False,
     progress: Callable[[str, int, int], None] | None = None,
     relax: str | None = None,
+    checkpoint: str | Path | None = None,
 ) -> ClairvoyantBound:
     """The clairvoyant optimum of `config` on the fixed `sequence`: the best expected total
     reward of any policy that knows every arrival in advance, an upper bound on every
@@ -294,6 +298,8 @@ def clairvoyant_bound(
     checked after every forward stage). `parallel` runs the backward pass on numba's
     threads. `progress(phase, done, total)` is called after every stage. `relax` names
     one of `RELAXATIONS` to solve instead: a looser upper bound over fewer states.
+    `checkpoint` is a folder where every stage is written as it is done (`Checkpoint`),
+    so that a solve stopped anywhere resumes there: a large one may take hours.
     """
     bits = fixed_bits(config, sequence)
     if relax not in (None, *RELAXATIONS):
@@ -309,9 +315,12 @@ def clairvoyant_bound(
     horizon = config.horizon
     s0 = encode(ConveyorState.initial(config.n, config.start), config.n)
     tables = (space.robot_locations, space.code_start, space.code_tsr, space.code_bits)
+    saved = None if checkpoint is None else Checkpoint(checkpoint, config, bits, relax)
     stages = [np.array([state_index(s0, config.n, tables[0], space.code_start, space.code_bits)])]
-    held = 0
-    for t in range(horizon):
+    if saved is not None:
+        stages += saved.forward_stages()
+    held = sum(stage.nbytes for stage in stages[1:])
+    for t in range(len(stages) - 1, horizon):
         room = max(10, int(np.ceil(np.log2(max(2 * len(stages[t]), 1)))) + 1)
         stages.append(forward_fixed(stages[t], t, p, *tables, bits[t], lump, room))
         held += stages[-1].nbytes
@@ -323,11 +332,15 @@ def clairvoyant_bound(
                 f"allowed: at most {max_bytes / 1e9:.2f} GB; raise it with max_bytes "
                 "(--max-memory-mb)"
             )
+        if saved is not None:
+            saved.keep("forward", t + 1, stages[-1])
         if progress is not None:
             progress("forward", t + 1, horizon)
     weights = config.delivery_reward * np.cumsum(1.0 / np.arange(horizon, 0, -1))[::-1]
-    v_next = np.zeros((len(stages[horizon]), 2))
-    for done, t in enumerate(reversed(range(horizon)), start=1):
+    start, v_next = horizon, np.zeros((len(stages[horizon]), 2))
+    if saved is not None:
+        start, v_next = saved.backward_start(horizon, v_next)
+    for t in reversed(range(start)):
         block = stages[t]
         v_cur = np.empty((len(block), 2))
         args = (stages[t + 1], t, p, *tables, weights[t], bits[t], lump, v_next, v_cur)
@@ -336,8 +349,10 @@ def clairvoyant_bound(
         else:
             backward_fixed(block, 0, len(block), *args)
         v_next = v_cur
+        if saved is not None:
+            saved.keep("backward", t, v_cur)
         if progress is not None:
-            progress("backward", done, horizon)
+            progress("backward", horizon - t, horizon)
     return ClairvoyantBound(
         total_reward=-config.step_cost * horizon + float(v_next[0, 0]),
         packed=float(v_next[0, 1]),
@@ -351,6 +366,58 @@ def clairvoyant_bound(
     )
 
 
+class Checkpoint:
+    """A folder holding a clairvoyant solve's finished stages: the forward pass's sorted
+    keys of each stage, and the backward pass's values of the lowest stage done (the
+    later ones are no longer needed). Each file is written whole and then renamed, so a
+    stop at any moment leaves only finished stages; the folder names the solve it
+    belongs to (configuration, sequence, relaxation and the solver's source) and is
+    refused for another."""
+
+    def __init__(self, folder, config: ConveyorConfig, bits, relax) -> None:
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        root = Path(__file__).resolve().parents[1]
+        code = hashlib.sha256()
+        for path in sorted((root / "conveyor").rglob("*.py")) + sorted(
+            (root / "exact").glob("*.py")
+        ):
+            code.update(path.read_bytes())
+        what = repr((config, tuple(bits), relax, code.hexdigest()))
+        stamp = self.folder / "solve.txt"
+        if stamp.exists() and stamp.read_text() != what:
+            raise ValueError(
+                f"checkpoint: {self.folder} holds the stages of another solve (another "
+                "configuration, sequence, relaxation or solver); allowed: an empty folder "
+                "or this solve's own"
+            )
+        stamp.write_text(what)
+
+    def _path(self, phase: str, t: int) -> Path:
+        return self.folder / f"{phase}-{t:03d}.npy"
+
+    def keep(self, phase: str, t: int, array: np.ndarray) -> None:
+        partial = self.folder / f"{phase}-{t:03d}.partial.npy"
+        np.save(partial, array)
+        os.replace(partial, self._path(phase, t))
+        if phase == "backward" and self._path(phase, t + 1).exists():
+            self._path(phase, t + 1).unlink()
+
+    def forward_stages(self) -> list[np.ndarray]:
+        """The forward stages 1, 2, ... kept, up to the first missing."""
+        stages = []
+        while self._path("forward", len(stages) + 1).exists():
+            stages.append(np.load(self._path("forward", len(stages) + 1)))
+        return stages
+
+    def backward_start(self, horizon: int, v_last: np.ndarray) -> tuple[int, np.ndarray]:
+        """(t, values of stage t): the lowest stage the backward pass kept, else the last."""
+        for t in range(horizon):
+            if self._path("backward", t).exists():
+                return t, np.load(self._path("backward", t))
+        return horizon, v_last
+
+
 def bound_values(
     config: ConveyorConfig,
     arrivals="paper",
@@ -359,6 +426,7 @@ def bound_values(
     max_bytes: int = MAX_BOUND_BYTES,
     parallel: bool = False,
     progress: Callable[[str, int, int], None] | None = None,
+    checkpoint: str | Path | None = None,
 ) -> dict:
     """`clairvoyant_bound` as a JSON-ready dict shaped like `exact_values`'s: v_star,
     clairvoyant and allocators are None (not computed), "bound" holds the figures, and
@@ -370,8 +438,9 @@ def bound_values(
             "Bernoulli arrivals"
         )
     b = clairvoyant_bound(
-        config, arrivals, relax=relax, max_bytes=max_bytes, parallel=parallel, progress=progress
-    )
+        config, arrivals, relax=relax, max_bytes=max_bytes, parallel=parallel,
+        progress=progress, checkpoint=checkpoint,
+    )  # fmt: skip
     pair = {"total_reward": b.total_reward, "packed": b.packed}
     return {
         "config": config.to_dict(),

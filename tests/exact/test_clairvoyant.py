@@ -83,3 +83,42 @@ def test_cli_one_line_errors(capsys):
     assert main(["optimal", "--n", "2", "--bound-only", "--arrivals", "bernoulli"]) == 2
     err = capsys.readouterr().err.strip()
     assert "arrivals: got 'bernoulli'" in err and "\n" not in err
+
+
+def test_a_checkpointed_solve_resumes_where_it_stopped(tmp_path):
+    """Stopped in the backward pass, a solve resumes from the stages its folder kept and
+    gives the bound of one uninterrupted; another solve's folder is refused."""
+    config = ConveyorConfig(n=3, horizon=10)
+    whole = clairvoyant_bound(config, "paper")
+
+    class StoppedError(Exception):
+        pass
+
+    def stop_midway(phase, done, total):
+        if phase == "backward" and done == 4:
+            raise StoppedError
+
+    folder = tmp_path / "bound"
+    with pytest.raises(StoppedError):
+        clairvoyant_bound(config, "paper", checkpoint=folder, progress=stop_midway)
+    kept = sorted(p.name for p in folder.glob("*.npy"))
+    assert kept == ["backward-006.npy"] + [f"forward-{t:03d}.npy" for t in range(1, 11)]
+    seen = []
+    resumed = clairvoyant_bound(
+        config, "paper", checkpoint=folder, progress=lambda *a: seen.append(a)
+    )
+    assert resumed.total_reward == whole.total_reward and resumed.packed == whole.packed
+    assert resumed.reachable_states == whole.reachable_states
+    assert [a for a in seen if a[0] == "forward"] == []  # nothing done twice
+    assert [a[1] for a in seen if a[0] == "backward"] == [5, 6, 7, 8, 9, 10]
+    with pytest.raises(ValueError, match="checkpoint: .* holds the stages of another solve"):
+        clairvoyant_bound(ConveyorConfig(n=3, horizon=10, lr_bias=1), "paper", checkpoint=folder)
+
+
+def test_cli_checkpoint(tmp_path, capsys):
+    folder = tmp_path / "bound"
+    assert main(["optimal", "--n", "2", "--checkpoint", str(folder), "--json"]) == 0
+    values = json.loads(capsys.readouterr().out)
+    expected = clairvoyant_bound(ConveyorConfig(n=2), "paper").total_reward
+    assert values["bound"]["total_reward"] == pytest.approx(expected, abs=1e-12)
+    assert (folder / "backward-000.npy").exists()
