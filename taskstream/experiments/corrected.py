@@ -85,6 +85,12 @@ class ReturnCorrector:
         self._known = isinstance(self.arrivals, FixedArrivals | RecordedArrivals)
         if not self._known:
             _check_planners_law(config, self.arrivals)
+        other = sorted(k for k in learning if not k.startswith("learn_"))
+        if other:
+            raise ValueError(
+                f"{', '.join(other)}: not a learning option; allowed: learn_rounds, "
+                "learn_states, learn_explore, learn_seed"
+            )
         if table is None:
             settings = LookaheadConfig(**learning)
             table = learnt_values(config, planning_rule(config.horizon), settings.learning())

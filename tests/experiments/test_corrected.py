@@ -140,6 +140,8 @@ def test_bad_inputs_are_named():
     record = ts.run_episode(model, ts.make_allocator("greedy", model, seed=0), seed=0)
     with pytest.raises(ValueError, match="record: has no trace"):
         correct(record)
+    with pytest.raises(ValueError, match="deepen: not a learning option"):
+        ReturnCorrector(model, "bernoulli", deepen=2)
     with pytest.raises(ValueError, match="learning options"):
         ReturnCorrector(model, "bernoulli", table=vt.no_values(), learn_rounds=2)
     stream = {"process": "bursty", "calm": 0.3, "busy": 0.9, "to_busy": 0.2, "to_calm": 0.2}
