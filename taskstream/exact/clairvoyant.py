@@ -25,6 +25,7 @@ import os
 import resource
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -96,7 +97,7 @@ def _grow(table, shift):
     return bigger
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def forward_fixed(block, t, p, r_locs, code_start, code_tsr, code_bits, arrival, lump, log2_room):
     """Indices reachable from the states `block` of stage t under any joint action and the
     fixed `arrival` (0/1) at step t + 1; returned sorted. `log2_room`: the hash set's
@@ -269,6 +270,24 @@ def backward_fixed_parallel(
         )  # fmt: skip
 
 
+def _forward(block, t, p, tables, arrival, lump, parallel) -> np.ndarray:
+    """The next stage's sorted keys; with `parallel`, the block is split among as many
+    threads as numba has (`forward_fixed` runs without the GIL), each collecting its own
+    successors, merged by one sort."""
+    threads = numba.get_num_threads() if parallel else 1
+    parts = np.array_split(block, min(threads, len(block)))
+
+    def successors(part):
+        room = max(10, int(np.ceil(np.log2(max(2 * len(part), 1)))) + 1)
+        return forward_fixed(part, t, p, *tables, arrival, lump, room)
+
+    if len(parts) == 1:
+        return successors(parts[0])
+    with ThreadPoolExecutor(len(parts), thread_name_prefix="bound") as pool:
+        found = list(pool.map(successors, parts))
+    return np.unique(np.concatenate(found))
+
+
 def fixed_bits(config: ConveyorConfig, sequence) -> tuple[int, ...]:
     """The first `horizon` bits of a fixed arrival sequence ("paper", "boxpusher", a 0/1
     string or sequence); a one-line error for anything else."""
@@ -295,8 +314,8 @@ def clairvoyant_bound(
     online allocator's on that sequence (V*'s policy included).
 
     `max_bytes` refuses, in one line, a solve whose stages and tables grow past it (it is
-    checked after every forward stage). `parallel` runs the backward pass on numba's
-    threads. `progress(phase, done, total)` is called after every stage. `relax` names
+    checked after every forward stage). `parallel` runs both passes on as many threads
+    as numba has. `progress(phase, done, total)` is called after every stage. `relax` names
     one of `RELAXATIONS` to solve instead: a looser upper bound over fewer states.
     `checkpoint` is a folder where every stage is written as it is done (`Checkpoint`),
     so that a solve stopped anywhere resumes there: a large one may take hours.
@@ -321,8 +340,7 @@ def clairvoyant_bound(
         stages += saved.forward_stages()
     held = sum(stage.nbytes for stage in stages[1:])
     for t in range(len(stages) - 1, horizon):
-        room = max(10, int(np.ceil(np.log2(max(2 * len(stages[t]), 1)))) + 1)
-        stages.append(forward_fixed(stages[t], t, p, *tables, bits[t], lump, room))
+        stages.append(_forward(stages[t], t, p, tables, bits[t], lump, parallel))
         held += stages[-1].nbytes
         need = held + 32 * max(len(b) for b in stages)
         if need > max_bytes:

@@ -122,3 +122,12 @@ def test_cli_checkpoint(tmp_path, capsys):
     expected = clairvoyant_bound(ConveyorConfig(n=2), "paper").total_reward
     assert values["bound"]["total_reward"] == pytest.approx(expected, abs=1e-12)
     assert (folder / "backward-000.npy").exists()
+
+
+def test_threads_find_the_same_stages_and_bound():
+    config = ConveyorConfig(n=4, horizon=12)
+    one = clairvoyant_bound(config, "paper")
+    threaded = clairvoyant_bound(config, "paper", parallel=True)
+    assert threaded.reachable_states == one.reachable_states
+    assert threaded.largest_stage == one.largest_stage
+    assert threaded.total_reward == pytest.approx(one.total_reward, abs=1e-12)
