@@ -19,14 +19,7 @@ from tests.test_cli import check_episode_output, expected_total, run_main
 
 SMALL = dict(learn_rounds=2, learn_states=300)
 
-
-@pytest.fixture(autouse=True)
-def _own_cache(tmp_path, monkeypatch):
-    """Each test keeps its learnt tables in its own folder, and learns anew."""
-    monkeypatch.setenv("TASKSTREAM_CACHE", str(tmp_path / "cache"))
-    vt.learnt_values.cache_clear()
-    yield
-    vt.learnt_values.cache_clear()
+pytestmark = pytest.mark.usefixtures("own_learnt_tables")
 
 
 def _learn(model, rounds=2, states=300, explore=0.3, seed=0):

@@ -13,13 +13,7 @@ from taskstream.conveyor.layout import STATE_SIZE
 from taskstream.exact import solve
 from taskstream.experiments.corrected import ReturnCorrector, value_martingale
 
-
-@pytest.fixture(autouse=True)
-def _own_cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("TASKSTREAM_CACHE", str(tmp_path / "cache"))
-    vt.learnt_values.cache_clear()
-    yield
-    vt.learnt_values.cache_clear()
+pytestmark = pytest.mark.usefixtures("own_learnt_tables")
 
 
 def _learn(model, rounds, states, explore):
