@@ -154,17 +154,23 @@ class LookaheadAllocator(SearchingAllocator):
         arms = self._q.shape[0]
         wanted = min(self.settings.deepen, len(order))
         turns = itertools.count()  # the next best action to deepen, shared by the workers
+        late = []  # set by the first worker the deadline stops, so that the others stop too
 
         def deepen(deepener: _Deepener) -> None:
-            while (i := next(turns)) < wanted:
+            while not late and (i := next(turns)) < wanted:
                 human, robot = divmod(int(order[i]), arms)
                 value = deepener.value(row, robot, human, deadline, p, self.horizon, self.tail,
                                        keys)  # fmt: skip
                 if value is None:
+                    late.append(i)
                     return
                 deep[i] = value
 
         self._each(deepen)
+        # Only the best actions count, up to the first not deepened: another worker may
+        # have finished a later one, which must not beat one that was never valued.
+        unvalued = np.flatnonzero(np.isnan(deep))
+        deep[unvalued[0] if len(unvalued) else len(deep) :] = np.nan
         done = int(np.isfinite(deep).sum())
         human, robot = divmod(int(order[int(np.nanargmax(deep))] if done > 1 else order[0]), arms)
         names = self.model.action_names

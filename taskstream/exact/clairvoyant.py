@@ -20,8 +20,6 @@ column (tests/exact/test_clairvoyant.py); docs/optimal.md has the figures at n =
 
 from __future__ import annotations
 
-import hashlib
-import os
 import resource
 import time
 from collections.abc import Callable
@@ -38,6 +36,7 @@ from ..conveyor.arrivals import FixedArrivals
 from ..conveyor.layout import PACKED, STATE_SIZE
 from ..conveyor.state import encode
 from . import _dp
+from .checkpoint import Checkpoint
 from .space import build_space, decode_index, state_index
 
 #: Largest memory (bytes) `clairvoyant_bound` accepts to hold by default (its stages'
@@ -270,6 +269,19 @@ def backward_fixed_parallel(
         )  # fmt: skip
 
 
+def _check_memory(config: ConveyorConfig, stages: list[np.ndarray], max_bytes: int) -> None:
+    """Refuse, in one line, stages that hold more than `max_bytes` with the room the rest
+    of the solve takes (two stages' values and the forward pass's hash sets and merge)."""
+    need = sum(stage.nbytes for stage in stages[1:]) + 48 * max(len(b) for b in stages)
+    if need > max_bytes:
+        raise ValueError(
+            f"n: got {config.n} (horizon {config.horizon}), a clairvoyant bound holding "
+            f"over {need / 1e9:.2f} GB by stage {len(stages) - 1} ({len(stages[-1]):,} "
+            f"states); allowed: at most {max_bytes / 1e9:.2f} GB; raise it with max_bytes "
+            "(--max-memory-mb)"
+        )
+
+
 def _forward(block, t, p, tables, arrival, lump, parallel) -> np.ndarray:
     """The next stage's sorted keys; with `parallel`, the block is split among as many
     threads as numba has (`forward_fixed` runs without the GIL), each collecting its own
@@ -337,19 +349,11 @@ def clairvoyant_bound(
     saved = None if checkpoint is None else Checkpoint(checkpoint, config, bits, relax)
     stages = [np.array([state_index(s0, config.n, tables[0], space.code_start, space.code_bits)])]
     if saved is not None:
-        stages += saved.forward_stages()
-    held = sum(stage.nbytes for stage in stages[1:])
+        stages += saved.forward_stages(horizon)
+        _check_memory(config, stages, max_bytes)
     for t in range(len(stages) - 1, horizon):
         stages.append(_forward(stages[t], t, p, tables, bits[t], lump, parallel))
-        held += stages[-1].nbytes
-        need = held + 32 * max(len(b) for b in stages)
-        if need > max_bytes:
-            raise ValueError(
-                f"n: got {config.n} (horizon {config.horizon}), a clairvoyant bound holding "
-                f"over {need / 1e9:.2f} GB by stage {t + 1} ({len(stages[-1]):,} states); "
-                f"allowed: at most {max_bytes / 1e9:.2f} GB; raise it with max_bytes "
-                "(--max-memory-mb)"
-            )
+        _check_memory(config, stages, max_bytes)
         if saved is not None:
             saved.keep("forward", t + 1, stages[-1])
         if progress is not None:
@@ -357,7 +361,7 @@ def clairvoyant_bound(
     weights = config.delivery_reward * np.cumsum(1.0 / np.arange(horizon, 0, -1))[::-1]
     start, v_next = horizon, np.zeros((len(stages[horizon]), 2))
     if saved is not None:
-        start, v_next = saved.backward_start(horizon, v_next)
+        start, v_next = saved.backward_start([len(stage) for stage in stages], v_next)
     for t in reversed(range(start)):
         block = stages[t]
         v_cur = np.empty((len(block), 2))
@@ -382,58 +386,6 @@ def clairvoyant_bound(
         seconds=time.perf_counter() - tic,
         peak_bytes=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
     )
-
-
-class Checkpoint:
-    """A folder holding a clairvoyant solve's finished stages: the forward pass's sorted
-    keys of each stage, and the backward pass's values of the lowest stage done (the
-    later ones are no longer needed). Each file is written whole and then renamed, so a
-    stop at any moment leaves only finished stages; the folder names the solve it
-    belongs to (configuration, sequence, relaxation and the solver's source) and is
-    refused for another."""
-
-    def __init__(self, folder, config: ConveyorConfig, bits, relax) -> None:
-        self.folder = Path(folder)
-        self.folder.mkdir(parents=True, exist_ok=True)
-        root = Path(__file__).resolve().parents[1]
-        code = hashlib.sha256()
-        for path in sorted((root / "conveyor").rglob("*.py")) + sorted(
-            (root / "exact").glob("*.py")
-        ):
-            code.update(path.read_bytes())
-        what = repr((config, tuple(bits), relax, code.hexdigest()))
-        stamp = self.folder / "solve.txt"
-        if stamp.exists() and stamp.read_text() != what:
-            raise ValueError(
-                f"checkpoint: {self.folder} holds the stages of another solve (another "
-                "configuration, sequence, relaxation or solver); allowed: an empty folder "
-                "or this solve's own"
-            )
-        stamp.write_text(what)
-
-    def _path(self, phase: str, t: int) -> Path:
-        return self.folder / f"{phase}-{t:03d}.npy"
-
-    def keep(self, phase: str, t: int, array: np.ndarray) -> None:
-        partial = self.folder / f"{phase}-{t:03d}.partial.npy"
-        np.save(partial, array)
-        os.replace(partial, self._path(phase, t))
-        if phase == "backward" and self._path(phase, t + 1).exists():
-            self._path(phase, t + 1).unlink()
-
-    def forward_stages(self) -> list[np.ndarray]:
-        """The forward stages 1, 2, ... kept, up to the first missing."""
-        stages = []
-        while self._path("forward", len(stages) + 1).exists():
-            stages.append(np.load(self._path("forward", len(stages) + 1)))
-        return stages
-
-    def backward_start(self, horizon: int, v_last: np.ndarray) -> tuple[int, np.ndarray]:
-        """(t, values of stage t): the lowest stage the backward pass kept, else the last."""
-        for t in range(horizon):
-            if self._path("backward", t).exists():
-                return t, np.load(self._path("backward", t))
-        return horizon, v_last
 
 
 def bound_values(

@@ -1,6 +1,6 @@
 """Corrected returns: a trial's total reward with its outcomes' luck taken out.
 
-A trial's return is noisy (about +-11 at n = 9), so comparing an allocator with a bound
+A trial's return is noisy (a standard deviation of about 7), so comparing it with a bound
 a percent away takes thousands of trials. Most of the noise is the outcomes' luck, and
 the learnt values (`value_table`) say how much each outcome was worth. With d_t the
 step's reward scored by delivery (`delivery`), V the learnt value to go and the
@@ -104,6 +104,8 @@ class ReturnCorrector:
         (`run_episode(..., trace=True)`); `trial` is its index (a recorded stream's)."""
         if not record.trace:
             raise ValueError("record: has no trace; run the trial with trace=True")
+        if not (isinstance(trial, int) and not isinstance(trial, bool) and trial >= 0):
+            raise ValueError(f"trial: got {trial!r}; allowed: the trial's index, an integer >= 0")
         model, steps = self.model, record.trace
         before = np.array([model.encode(step.state) for step in steps])
         after = np.array([model.encode(step.next_state) for step in steps])
@@ -116,6 +118,15 @@ class ReturnCorrector:
         humans = np.array([model.action_index(step.human_action) for step in steps])
         if self._known:  # indexed by the trial's steps, as `run_episode` does
             arrivals = self.arrivals.draw(len(steps), None, trial=trial)
+            seen = np.array([step.info.arrived for step in steps], dtype=np.int64)
+            if not np.array_equal(arrivals, seen):
+                t = int(np.flatnonzero(arrivals != seen)[0])
+                raise ValueError(
+                    f"record: step {t + 1} had {'an' if seen[t] else 'no'} arrival where "
+                    f"{self.arrivals.describe()} (trial {trial}) has "
+                    f"{'none' if seen[t] else 'one'}; allowed: a trial run on the "
+                    "corrector's arrivals, with its own trial index"
+                )
         elif before[0, TIME_STEP] != 0 and len(model.config.planner_probabilities()) > 1:
             raise ValueError(
                 "record: starts at a later step under a schedule of arrivals, which the "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import time
 
 import numpy as np
 import pytest
@@ -189,6 +190,28 @@ def test_workers_share_the_deepening_and_without_a_budget_decide_as_one():
     tight = ts.make_allocator("lookahead", model, time_limit=1e-6, workers=2, **SMALL)
     tight.search(row)
     assert tight.last.deepened == 0
+
+
+def test_an_action_another_worker_finished_never_beats_one_left_unvalued(monkeypatch):
+    """If the deadline stops the worker deepening the best action while another finishes
+    a later one, only the actions up to the first unvalued count: here none, so the best
+    one-step action is played, however high the later one's value."""
+    from taskstream.allocators import lookahead
+
+    model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10))
+    row = model.encode(model.initial_state())
+    best = ts.make_allocator("lookahead", model, deepen=0, **SMALL).search(row)
+    allocator = ts.make_allocator("lookahead", model, deepen=4, workers=2, **SMALL)
+
+    def value(self, row, robot, human, *rest):
+        if (robot, human) == best:
+            time.sleep(0.2)  # the other worker deepens the rest meanwhile
+            return None
+        return 1e9
+
+    monkeypatch.setattr(lookahead._Deepener, "value", value)
+    assert allocator.search(row) == best
+    assert allocator.last.deepened == 0
 
 
 @pytest.mark.parametrize(

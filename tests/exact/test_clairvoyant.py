@@ -131,3 +131,22 @@ def test_threads_find_the_same_stages_and_bound():
     assert threaded.reachable_states == one.reachable_states
     assert threaded.largest_stage == one.largest_stage
     assert threaded.total_reward == pytest.approx(one.total_reward, abs=1e-12)
+
+
+def test_a_damaged_checkpoint_is_computed_again_and_a_bad_folder_refused(tmp_path):
+    config = ConveyorConfig(n=2, horizon=8)
+    whole = clairvoyant_bound(config, "paper")
+    folder = tmp_path / "bound"
+    clairvoyant_bound(config, "paper", checkpoint=folder)
+    (folder / "forward-003.npy").write_bytes(b"")  # as a crash of the disk might leave it
+    (folder / "backward-000.npy").rename(folder / "backward-002.npy")  # the wrong stage's
+    with pytest.warns(UserWarning) as caught:
+        again = clairvoyant_bound(config, "paper", checkpoint=folder)
+    said = " ".join(str(w.message) for w in caught)
+    assert "forward-003.npy set aside" in said and "backward-002.npy set aside" in said
+    assert again.total_reward == whole.total_reward
+    assert (folder / "forward-003.damaged").exists()
+    a_file = tmp_path / "a-file"
+    a_file.write_text("")
+    with pytest.raises(ValueError, match="checkpoint: got .*a-file.*allowed: a folder"):
+        clairvoyant_bound(config, "paper", checkpoint=a_file)

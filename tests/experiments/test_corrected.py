@@ -86,25 +86,45 @@ def test_corrected_returns_have_exactly_the_returns_mean_under_a_fixed_sequence(
 
 
 def test_corrected_returns_of_real_trials_centre_on_the_exact_value_with_less_noise():
-    """Trials of the table's policy on a fixed sequence, corrected through their traces:
-    the mean is within its own 95% interval (four half-widths, to be safe) of the exact
-    expectation, and the spread is a fraction of the returns'."""
-    config = ts.ConveyorConfig(n=2, horizon=5)
+    """Trials of a small table's policy on a fixed sequence (n = 3, 6 steps), corrected
+    through their traces: the corrected returns vary, their mean is within four
+    half-widths of its 95% interval of the exact expectation, and their spread is
+    smaller than the returns' (a table this small takes out only about half)."""
+    config = ts.ConveyorConfig(n=3, horizon=6)
     model = ts.ConveyorModel(config)
-    bits = (1, 0, 1, 1, 0)
+    bits = "101101"
     allocator = ts.make_allocator("lookahead", model, seed=0, deepen=0, learn_rounds=2,
                                   learn_states=300)  # fmt: skip
     table = allocator.values
-    exact, _ = _exact_means(model, table, np.array(bits), lambda bit: bit)
-    correct = ReturnCorrector(model, "10110", table=table)
+    exact, _ = _exact_means(model, table, np.array([int(b) for b in bits]), lambda bit: bit)
+    correct = ReturnCorrector(model, bits, table=table)
     returns, corrected = [], []
     for seed in range(300):
-        record = ts.run_episode(model, allocator, "10110", seed=seed, trace=True)
+        record = ts.run_episode(model, allocator, bits, seed=seed, trace=True)
         returns.append(record.total_reward)
         corrected.append(correct(record))
+    assert np.std(corrected) > 0.01  # something is left to average
     half = 1.96 * np.std(corrected, ddof=1) / np.sqrt(300)
-    assert abs(np.mean(corrected) - exact) < 4 * half + 1e-9
-    assert np.std(corrected) < 0.5 * np.std(returns)
+    assert abs(np.mean(corrected) - exact) < 4 * half
+    assert np.std(corrected) < 0.75 * np.std(returns)  # 0.64 against 1.33 when written
+
+
+def test_a_recorded_stream_is_corrected_on_the_trials_own_stream(tmp_path):
+    """Trial i runs on stream i mod k: corrected with its index it matches the trial's
+    arrivals; with another stream's, the mismatch is named instead of a wrong number."""
+    (tmp_path / "a.csv").write_text("1\n1\n0\n1\n")
+    (tmp_path / "b.csv").write_text("0\n1\n1\n1\n")
+    stream = {"process": "recorded", "files": [str(tmp_path / "a.csv"), str(tmp_path / "b.csv")]}
+    model = ts.ConveyorModel(ts.ConveyorConfig(n=2, horizon=4))
+    correct = ReturnCorrector(model, stream, table=vt.no_values())
+    greedy = ts.make_allocator("greedy", model, seed=0)
+    record = ts.run_episode(model, greedy, stream, seed=1, trace=True, trial=1)
+    assert np.isfinite(correct(record, trial=1))
+    mismatch = r"^record: step 1 had no arrival where .*\(trial 0\) has one"
+    with pytest.raises(ValueError, match=mismatch):
+        correct(record)
+    with pytest.raises(ValueError, match="^trial: got -1"):
+        correct(record, trial=-1)
 
 
 def test_the_default_table_is_the_lookaheads():
