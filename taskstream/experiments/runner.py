@@ -393,23 +393,46 @@ def _run_here(tasks: list[TrialTask]) -> Iterator[Outcome]:
 
 
 def _run_pool(tasks: list[TrialTask], jobs: int) -> Iterator[Outcome]:
+    """The trials on `jobs` worker processes, started one per free worker
+    (`_next_task`), yielded as they finish."""
     context = multiprocessing.get_context("spawn")
+    workers = min(jobs, len(tasks))
     pool = cf.ProcessPoolExecutor(
-        max_workers=min(jobs, len(tasks)),
+        max_workers=workers,
         mp_context=context,
         initializer=_watch_parent,
         initargs=(os.getpid(),),
     )
+    waiting = list(tasks)
+    running: dict[cf.Future, TrialTask] = {}
+    built: set[str] = set()
     try:
-        futures = {pool.submit(run_trial, task): task for task in tasks}
-        for future in cf.as_completed(futures):
-            task = futures[future]
-            try:
-                yield task, future.result(), None
-            except Exception as err:
-                yield task, None, _describe(err)
+        while waiting or running:
+            while waiting and len(running) < workers:
+                busy = {task.allocator_name for task in running.values()}
+                task = _next_task(waiting, built, busy)
+                running[pool.submit(run_trial, task)] = task
+            done, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+            for future in done:
+                task = running.pop(future)
+                built.add(task.allocator_name)
+                try:
+                    yield task, future.result(), None
+                except Exception as err:
+                    yield task, None, _describe(err)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _next_task(waiting: list[TrialTask], built: set[str], busy: set[str]) -> TrialTask:
+    """Take the next trial to start: the first whose allocator has finished a trial
+    already or is in no worker now, else the first. An allocator's first build compiles
+    its search or learns its values, for minutes on a fresh install; this keeps two
+    workers from doing the same first build at once while other trials wait."""
+    for i, task in enumerate(waiting):
+        if task.allocator_name in built or task.allocator_name not in busy:
+            return waiting.pop(i)
+    return waiting.pop(0)
 
 
 def _watch_parent(parent: int) -> None:

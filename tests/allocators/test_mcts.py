@@ -1,10 +1,15 @@
 """MCTS: determinism, tree bookkeeping, budgets, option errors, and plainly right choices."""
 
+import dataclasses
+import inspect
+
 import numpy as np
 import pytest
 
 import taskstream as ts
+from taskstream.allocators.mcts.allocator import MctsAllocator, MctsConfig
 from taskstream.allocators.mcts.tree import E_VISITS, N_VISITS, ROOT
+from taskstream.allocators.registry import check_allocator
 from taskstream.conveyor import ConveyorState, HumanState, RobotState
 
 
@@ -112,8 +117,24 @@ def test_exhausted_human_is_sent_to_rest(model):
     ],
 )
 def test_bad_options_name_the_field(model, options, field):
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(ValueError, match=field) as built:
         ts.make_allocator("mcts", model, **options)
+    with pytest.raises(ValueError) as checked:  # an experiment file's check, not compiling
+        check_allocator("mcts", model, **options)
+    assert str(checked.value) == str(built.value)
+
+
+def test_the_check_builds_the_settings_the_allocator_builds(model):
+    """The check (`MctsAllocator.check`) validates `MctsConfig`; the allocator builds one
+    from its own keywords: their defaults must agree, or the check would pass what
+    building refuses."""
+    keywords = inspect.signature(MctsAllocator.__init__).parameters
+    for field in dataclasses.fields(MctsConfig):
+        assert keywords[field.name].default == field.default, field.name
+    assert set(keywords) - {"self", "model", "seed"} == {
+        f.name for f in dataclasses.fields(MctsConfig)
+    }
+    check_allocator("mcts", model, preset="boxpusher", rollout="heuristic")
 
 
 def test_decisions_are_valid_indices_on_every_belt_length():

@@ -57,3 +57,20 @@ def test_bad_backend_and_jobs(tmp_path):
         run_experiment(parse(SMALL), tmp_path / "x.sqlite", backend="dask")
     with pytest.raises(ValueError, match="jobs"):
         run_experiment(parse(SMALL), tmp_path / "x.sqlite", jobs=0)
+
+
+def test_a_first_build_runs_in_one_worker_while_others_take_other_trials():
+    """`_next_task`: an allocator no trial has finished (its first build compiles or
+    learns) runs in one worker; the next worker takes the first trial of another."""
+    from dataclasses import replace
+
+    from taskstream.experiments.runner import _next_task, plan
+
+    first = plan(parse(SMALL))[0]
+    names = ["mcts", "mcts", "heuristic", "mcts", "random"]
+    waiting = [replace(first, allocator_name=name, trial=i) for i, name in enumerate(names)]
+    assert _next_task(waiting, built=set(), busy=set()).trial == 0
+    assert _next_task(waiting, built=set(), busy={"mcts"}).trial == 2
+    assert _next_task(waiting, built={"mcts"}, busy={"mcts", "heuristic"}).trial == 1
+    assert _next_task(waiting, built=set(), busy={"mcts", "random"}).trial == 3  # none free
+    assert [t.trial for t in waiting] == [4]

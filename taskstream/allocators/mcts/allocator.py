@@ -244,6 +244,15 @@ class MctsAllocator(SearchingAllocator):
         super().__init__(model, seed)
         self._warm_up()
 
+    @classmethod
+    def check(cls, model: ConveyorModel, **options) -> None:
+        """Raise what building would, without compiling the search: an experiment file's
+        check, so that a run's workers compile it beside other work, not its parent
+        alone."""
+        if options.get("iterations") is None and options.get("time_limit") is None:
+            options = {**options, "iterations": 1000}
+        MctsConfig(**options)
+
     def _warm_up(self) -> None:
         """Compile (or load from Numba's cache) the search now, so that no decision's time
         budget is spent compiling; draws nothing from `self.rng`."""
