@@ -60,7 +60,7 @@ def add_scenario_flags(parser: argparse.ArgumentParser) -> None:
         default="paper",
         help="'paper' (the paper's text's fixed sequence), 'boxpusher' (the paper's code's), "
         "'bernoulli' (p-arrival each step), a 0/1 string such as 1101..., or a process as JSON "
-        'such as \'{"process": "bursty", ...}\' (docs/scenario.md; default paper)',
+        'such as \'{"process": "bursty", ...}\' (docs/scenarios.md; default paper)',
     )
 
 

@@ -44,7 +44,7 @@ def add_parser(commands, argv: list[str]) -> None:
         "run",
         help="run trials of one allocator and print mean ± 95%% intervals",
         description="Run --trials trials of one allocator in one scenario over a process "
-        "pool and print each metric's mean with its 95%% Student-t interval. Trials are "
+        "pool and print each metric's mean with its 95% Student-t interval. Trials are "
         "stored as they finish (--results); the same command again resumes.",
     )
     parser.add_argument("--trials", type=int_arg, default=50, help="trials (default 50)")
