@@ -12,6 +12,10 @@ waste steps on them. For either agent in a state:
 - `rest`: always. For the human it recovers tiredness; for the robot it is the
   one way to stay where it is, which waiting for a box needs.
 
+Under the authors' shared rest location (`rest_location = "shared"`) a rest moves the
+agent there, so a goto to where it stands is its one way to stay (waiting at the entry
+cell for a box, say): there every goto is useful.
+
 So a mask is never empty. The preconditions are the kernel's own predicates.
 
 `is_legal` is another, narrower notion, the authors' code's (docs/scenario.md): every
@@ -22,7 +26,7 @@ MCTS searches and samples only legal actions.
 import numpy as np
 from numba import njit
 
-from .config import P_N
+from .config import P_N, P_REST_LOCATION
 from .kernel import can_pickup, can_putdown
 from .layout import BELT, HUMAN_HAS_BOX, HUMAN_POS, ROBOT_HAS_BOX, ROBOT_POS, STATE_SIZE
 
@@ -43,13 +47,14 @@ def agent_place(s, agent):
 def is_useful(s, agent, action, p):
     """Whether `action` of `agent` in row `s` is in its mask (the rules above)."""
     n = np.int64(p[P_N])
+    stays_by_goto = p[P_REST_LOCATION] != 0  # a rest moves the agent (module docstring)
     pos, has_box = agent_place(s, agent)
     if action < n:
-        return pos != action
+        return pos != action or stays_by_goto
     if action == n:
         return can_pickup(pos, has_box, s[BELT], n)
     if action == n + 1:
-        return pos != n
+        return pos != n or stays_by_goto
     if action == n + 2:
         return can_putdown(pos, has_box, n)
     return True

@@ -81,3 +81,20 @@ def test_masks_agree_with_the_kernels_outcomes(n):
             assert [m[agent][c] for c in range(n)] == [int(c != pos) for c in range(n)]
             assert m[agent][n + 1] == int(pos != n)
             assert m[agent][n + 3] == 1
+
+
+def test_under_the_shared_rest_location_a_goto_where_the_agent_stands_is_useful():
+    """There a rest moves the agent away, so a goto to its own cell or the drop-off is its
+    one way to stay (the robot waiting at the entry cell for a box)."""
+    model = ConveyorModel(ConveyorConfig.preset("boxpusher", n=N))
+    state = ConveyorState((0,) * N, HumanState(pos="drop"), RobotState(pos=N - 1))
+    m = action_masks(model.encode(state), model.params)
+    assert m[ROBOT][N - 1] == 1 and m[HUMAN][GOTO_DROP] == 1
+    stays = np.empty(STATE_SIZE, dtype=np.int64)
+    kernel.apply_outcome(model.encode(state), stays, N - 1, GOTO_DROP, False, 0, N - 1, 0,
+                         model.params)  # fmt: skip
+    assert model.decode(stays).robot.pos == N - 1 and model.decode(stays).human.pos == "drop"
+    rests = np.empty(STATE_SIZE, dtype=np.int64)
+    kernel.apply_outcome(model.encode(state), rests, REST, REST, False, 0, 0, 0, model.params)
+    assert model.decode(rests).robot.pos == "rest" and model.decode(rests).human.pos == "rest"
+    assert masks_of(state)[ROBOT][N - 1] == 0  # the text's rules: rest stays in place
