@@ -265,11 +265,9 @@ def run_iterations(nodes, states, edges, edge_value, counts, order, p, iteration
         node = ROOT
         length = 0
         cur[:] = states[ROOT]
-        leaf_value = 0.0
         while True:
             path_nodes[length] = node
             if nodes[node, N_DEPTH] >= max_depth:
-                leaf_value = rollout_value(cur, p, n_actions, opts, rule, rng)
                 break
             expanding = _expands(nodes, edges, edge_value, node, cur, order, p, n_actions, opts)
             if expanding:
@@ -291,9 +289,10 @@ def run_iterations(nodes, states, edges, edge_value, counts, order, p, iteration
                 child = _new_node(nodes, states, counts, cur, nodes[node, N_DEPTH] + 1, offset)
                 _attach_child(edges, nodes, e, child)
                 path_nodes[length] = child
-                leaf_value = rollout_value(cur, p, n_actions, opts, rule, rng)
                 break
             node = child
+        # One rollout call (each call site compiles its own inlined copy of the kernel).
+        leaf_value = rollout_value(cur, p, n_actions, opts, rule, rng)
         # Backup: the leaf, then every edge and node on the path, from the bottom up.
         nodes[path_nodes[length], N_VISITS] += 1
         value = leaf_value
