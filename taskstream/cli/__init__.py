@@ -8,10 +8,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import decide, episode, experiment, fidelity, optimal, run
+from . import decide, episode, experiment, fidelity, optimal, run, serve
 from .common import CliError
 
-COMMANDS = (run, episode, decide, experiment, optimal, fidelity)
+COMMANDS = (run, episode, decide, experiment, optimal, fidelity, serve)
 
 
 class OneLineParser(argparse.ArgumentParser):

@@ -201,6 +201,13 @@ def parse(
     return _Checker(text, source, base).experiment(data, build)
 
 
+def from_tables(data: dict, *, source: str = "<experiment>", build: bool = True) -> ExperimentSpec:
+    """Check an experiment given as parsed tables (the dict `tomllib` would give), with
+    the same rules and messages as a file; errors carry no line (`source: key: ...`).
+    For callers that receive the tables another way, such as the service's JSON."""
+    return _Checker("", source).experiment(data, build)
+
+
 class _Checker:
     """Turns the parsed TOML into specs, naming key and line in every error."""
 

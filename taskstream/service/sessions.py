@@ -1,0 +1,401 @@
+"""A session: one cell's allocator, built once, asked for decisions within deadlines.
+
+A session's work (building, deciding, observing, resetting) runs on its own thread, one
+job at a time in the order the requests came, so requests on one session are served in
+order while sessions decide side by side (the compiled searches release the GIL). A
+decision the allocator has not made by the deadline is answered by the fallback,
+Algorithm 1 (`heuristic`), computed at once on the request's thread; the search goes on
+to its end, and the session's next job waits for it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..allocators import HeuristicAllocator, make_allocator
+from ..conveyor import ConveyorConfig, ConveyorModel, ConveyorState
+from ..conveyor.state import implied_tiredness
+from ..experiments.spec import (
+    AllocatorSpec,
+    ExperimentFileError,
+    ScenarioSpec,
+    from_tables,
+    observes,
+)
+from ..hidden import BeliefFilter, Observation
+from .errors import RequestError, from_message, join, value_at
+
+#: Scenario keys of experiment files that mean nothing for one session.
+EXPERIMENT_ONLY_KEYS = ("allocators", "exact", "trials")
+#: The fallback's name, as answers and docs give it.
+FALLBACK = "heuristic"
+_SOURCE = "request"
+
+
+@dataclass(frozen=True)
+class SessionRequest:
+    """A checked `POST /sessions` body: what the session is, and what rebuilds it."""
+
+    body: dict
+    """The request as given (scenario table, allocator, seed): kept in the store."""
+    scenario: ScenarioSpec
+    allocator: AllocatorSpec
+    seed: int
+
+    @property
+    def observes(self) -> bool:
+        return observes(self.allocator.name)
+
+    def configuration(self) -> dict:
+        """What `GET /sessions/{id}` shows: the request and the configuration it makes."""
+        return {
+            "scenario": self.body.get("scenario", {}),
+            "allocator": self.body["allocator"],
+            "seed": self.seed,
+            "config": self.scenario.config.to_dict(),
+            "arrivals": self.scenario.arrivals,
+            "settings": self.allocator.settings(),
+            "observes": self.observes,
+        }
+
+
+def check_request(body: dict) -> SessionRequest:
+    """Check a session's body with the experiment files' own checker; a mistake is a
+    RequestError at the body's path (`scenario.n`, `allocator.options.iterations`)."""
+    scenario = dict(body.get("scenario") or {})
+    for key in EXPERIMENT_ONLY_KEYS:
+        if key in scenario:
+            raise RequestError(
+                422,
+                join("scenario", key),
+                f"scenario.{key}: a key of experiment files only; allowed: the scenario's "
+                "own keys (a session is one scenario and one allocator)",
+                allowed="the scenario's own keys",
+                got=scenario[key],
+            )
+    if _names_a_file(scenario.get("arrivals")):
+        raise RequestError(
+            422,
+            "scenario.arrivals",
+            "scenario.arrivals: a recorded stream names a file on the server; allowed: "
+            "an arrival process given in the request",
+            allowed="an arrival process given in the request",
+            got=scenario["arrivals"],
+        )
+    choice = body["allocator"]
+    table = {"name": choice["name"], "options": dict(choice.get("options") or {})}
+    if choice.get("preset") is not None:
+        table["preset"] = choice["preset"]
+    data = {
+        "experiment": {"name": "session", "trials": 1},
+        "allocator": [table],
+        "scenario": [{"name": "session", **scenario}],
+    }
+    try:
+        spec = from_tables(data, source=_SOURCE)
+    except ExperimentFileError as err:
+        raise _at_body_path(str(err), body) from None
+    except Exception as err:  # a check that failed otherwise: still the caller's input
+        raise RequestError(422, "scenario", f"scenario: {type(err).__name__}: {err}") from None
+    if len(spec.scenarios) != 1:
+        raise RequestError(
+            422,
+            "scenario",
+            f"scenario: got a sweep of {len(spec.scenarios)} scenarios; allowed: one "
+            "scenario (a list only where the key takes a list)",
+            allowed="one scenario",
+            got=scenario,
+        )
+    return SessionRequest(body, spec.scenarios[0], spec.allocators[0], int(body.get("seed", 0)))
+
+
+def _names_a_file(arrivals) -> bool:
+    if isinstance(arrivals, dict):
+        return arrivals.get("process") == "recorded"
+    return isinstance(arrivals, str) and '"recorded"' in arrivals.replace("'", '"')
+
+
+def _at_body_path(message: str, body: dict) -> RequestError:
+    """An experiment file's `request: scenario[0].n: reason` at the body's `scenario.n`."""
+    text = message.removeprefix(f"{_SOURCE}: ")
+    where, _, reason = text.partition(": ")
+    path = where.replace("scenario[0]", "scenario").replace("allocator[0]", "allocator")
+    if path == "scenario.allocators":  # an observing allocator without a hidden prior
+        path = "scenario.hidden"
+    line = f"{path}: {reason}" if reason else text
+    error = from_message(422, "", line, body)
+    error.path = path
+    error.got = value_at(body, path)
+    return error
+
+
+def parse_observation(data, model: ConveyorModel) -> Observation:
+    """What the robot saw, as `Observation.to_dict` writes it; checked against the
+    scenario, a mistake naming the field."""
+    if not isinstance(data, dict):
+        raise ValueError(f"observation: got {data!r}; allowed: an object")
+    keys = {"time_step", "belt", "packed", "missed", "human", "robot"}
+    optional = {"regime", "last_robot_action", "last_human_action", "human_no_effect"}
+    _keys("observation", data, keys, optional)
+    human, robot = data["human"], data["robot"]
+    _keys("human", human, {"pos", "has_box", "time_since_rest"}, set())
+    _keys("robot", robot, {"pos", "has_box"}, set())
+    belt = data["belt"]
+    if not isinstance(belt, list) or not belt or not all(b in (0, 1) for b in belt):
+        raise ValueError(f"belt: got {belt!r}; allowed: a non-empty list of 0/1")
+    last = (data.get("last_robot_action"), data.get("last_human_action"))
+    if (last[0] is None) != (last[1] is None):
+        raise ValueError(
+            f"last_robot_action and last_human_action: got {last[0]!r} and {last[1]!r}; "
+            "allowed: both (the joint action carried out) or neither (a trial's start)"
+        )
+    for name, action in zip(("last_robot_action", "last_human_action"), last, strict=True):
+        if action is not None and action not in model.action_names:
+            raise ValueError(
+                f"{name}: got {action!r}; allowed: {', '.join(model.action_names)} or null"
+            )
+    no_effect = data.get("human_no_effect", False)
+    if not isinstance(no_effect, bool):
+        raise ValueError(f"human_no_effect: got {no_effect!r}; allowed: true or false")
+    seen = Observation(
+        belt=tuple(int(b) for b in belt),
+        human_pos=human["pos"],
+        human_has_box=human["has_box"],
+        human_time_since_rest=human["time_since_rest"],
+        robot_pos=robot["pos"],
+        robot_has_box=robot["has_box"],
+        packed=data["packed"],
+        missed=data["missed"],
+        time_step=data["time_step"],
+        regime=data.get("regime"),
+        last_robot_action=last[0],
+        last_human_action=last[1],
+        human_no_effect=no_effect,
+    )
+    seen.row(model)  # the scenario's checks, each naming its field
+    return seen
+
+
+def _keys(where: str, data, keys: set[str], optional: set[str]) -> None:
+    if not isinstance(data, dict):
+        raise ValueError(f"{where}: got {data!r}; allowed: an object with keys {sorted(keys)}")
+    missing, extra = keys - set(data), set(data) - keys - optional
+    if missing or extra:
+        raise ValueError(
+            f"{where}: missing {sorted(missing)}, unknown {sorted(extra)}; allowed keys: "
+            f"{sorted(keys | optional)}"
+        )
+
+
+def _fallback_state(seen: Observation, model: ConveyorModel) -> ConveyorState:
+    """The state Algorithm 1 is given for an observation: the visible parts, and the
+    tiredness the time since rest implies under the scenario's own traits (0 after a
+    rest, or under a model whose tiredness the count does not fix)."""
+    state = seen.as_state(model)
+    since = state.human.time_since_rest
+    implied = None
+    if not model.fractions and model.config.human.CODE == 0 and since > 0:
+        implied = implied_tiredness(since, model.config)
+    if implied is None:
+        return state
+    return dataclasses.replace(state, human=dataclasses.replace(state.human, tiredness=implied))
+
+
+def explanation(last) -> dict | None:
+    """An allocator's `last` (its statistics of the last decision) as JSON."""
+    if last is None or not dataclasses.is_dataclass(last):
+        return None
+    return _jsonable(dataclasses.asdict(last))
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return round(value, 6) if math.isfinite(value) else None
+    if value is None or isinstance(value, str):
+        return value
+    return str(value)
+
+
+@dataclass
+class Searched:
+    """The allocator's own answer to one decision."""
+
+    robot: str
+    human: str
+    seconds: float
+    explanation: dict | None
+
+
+class Session:
+    """One cell's allocator, its fallback and its counters; its jobs run on one thread."""
+
+    def __init__(
+        self, session_id: str, request: SessionRequest, created: str, counters: dict | None = None
+    ) -> None:
+        self.id = session_id
+        self.request = request
+        self.created = created
+        config: ConveyorConfig = request.scenario.config
+        self.model = ConveyorModel(config)
+        self.observes = request.observes
+        self.fallback_rule = HeuristicAllocator(self.model, seed=request.seed)
+        self.status = "building"
+        self.error: str | None = None
+        self.allocator = None
+        self.counters = {
+            "decisions": 0,
+            "searched": 0,
+            "fallbacks": 0,
+            "searches_past_deadline": 0,
+            "observations": 0,
+            "resets": 0,
+            "build_seconds": None,
+            "restarts": 0,
+            **(counters or {}),
+        }
+        self._lock = threading.Lock()
+        self.closed = False
+        self.pending: Observation | None = None
+        """An observing session's observation not decided yet."""
+        prior = request.scenario.hidden
+        self.belief = BeliefFilter(prior, config) if self.observes else None
+        """The session's belief over the hidden human's types, kept beside the allocator's
+        own (which updates inside its decisions) so that a bad observation is refused
+        before anything changes."""
+        self._jobs = ThreadPoolExecutor(1, thread_name_prefix=f"session-{session_id[:8]}")
+        self.built: Future = self._jobs.submit(self._build)
+
+    # --- the session's thread ------------------------------------------------------
+    def _build(self) -> None:
+        tic = time.perf_counter()
+        spec, scenario = self.request.allocator, self.request.scenario
+        try:
+            self.allocator = make_allocator(
+                spec.name,
+                self.model,
+                seed=self.request.seed,
+                preset=spec.preset,
+                prior=scenario.hidden if self.observes else None,
+                **spec.options_dict,
+            )
+        except Exception as err:
+            self.error = f"building the allocator failed: {type(err).__name__}: {err}"
+            self.status = "failed"
+            return
+        self.count(build_seconds=round(time.perf_counter() - tic, 6))
+        self.status = "ready"
+
+    def _decide(self, given) -> Searched:
+        if self.closed:
+            raise RuntimeError("the session was deleted")
+        if self.allocator is None:
+            raise RuntimeError(self.error or "the allocator is not built")
+        tic = time.perf_counter()
+        robot, human = self.allocator.act(given)
+        seconds = time.perf_counter() - tic
+        return Searched(
+            self.model.action_name(robot),
+            self.model.action_name(human),
+            seconds,
+            explanation(getattr(self.allocator, "last", None)),
+        )
+
+    def _reset(self, seed: int | None) -> None:
+        if self.allocator is not None and callable(getattr(self.allocator, "reset", None)):
+            self.allocator.reset(seed)
+
+    # --- the request's thread ------------------------------------------------------
+    def submit_decide(self, given) -> Future:
+        """Queue a decision; an observing session's observation is taken as decided."""
+        if self.observes:
+            self.pending = None
+        return self._jobs.submit(self._decide, given)
+
+    def fallback(self, given) -> tuple[str, str]:
+        """Algorithm 1's joint action for what the decision was asked about."""
+        state = _fallback_state(given, self.model) if self.observes else given
+        robot, human = self.fallback_rule.act(state)
+        return self.model.action_name(robot), self.model.action_name(human)
+
+    def submit_reset(self, seed: int | None) -> Future:
+        self.fallback_rule.reset(self.request.seed if seed is None else seed)
+        self.pending = None
+        if self.belief is not None:
+            self.belief.step = None
+        return self._jobs.submit(self._reset, seed)
+
+    def observe(self, seen: Observation) -> np.ndarray:
+        """Take what was seen into the session's belief (the allocator takes it at the
+        next decision); refused, with nothing changed, if no type can produce it."""
+        if self.pending is not None:
+            raise RequestError(
+                409,
+                "observation",
+                f"observation: the last one (step {self.pending.time_step}) is not decided "
+                "yet; allowed: POST /sessions/{id}/decide first (one observation a decision)",
+                allowed="one observation a decision",
+            )
+        if self.belief.step is None or seen.last_joint(self.model) is None:
+            probabilities = self.belief.reset(seen)
+        else:
+            probabilities = self.belief.update(seen)
+        self.pending = seen
+        self.count(observations=1, add=True)
+        return probabilities
+
+    def belief_summary(self, top: int = 3) -> dict | None:
+        if self.belief is None or self.belief.step is None:
+            return None
+        probabilities = self.belief.probabilities
+        prior = self.request.scenario.hidden
+        types = prior.types()
+        order = np.argsort(-probabilities, kind="stable")[:top]
+        return {
+            "step": int(self.belief.step),
+            "types": len(types),
+            "most_probable": [
+                {
+                    "index": int(k),
+                    "probability": round(float(probabilities[k]), 6),
+                    "traits": _jsonable(types[k]),
+                }
+                for k in order
+            ],
+        }
+
+    def count(self, *, add: bool = False, **values) -> None:
+        with self._lock:
+            for key, value in values.items():
+                self.counters[key] = (self.counters.get(key) or 0) + value if add else value
+
+    def snapshot(self) -> dict:
+        with self._lock:
+            return dict(self.counters)
+
+    def close(self) -> None:
+        """End the session: queued jobs are dropped, the running one ends, then the
+        allocator's own resources (a search's worker threads) are released."""
+        self.closed = True
+        self._jobs.submit(self._close_allocator)
+        self._jobs.shutdown(wait=False)
+
+    def _close_allocator(self) -> None:
+        close = getattr(self.allocator, "close", None)
+        if callable(close):
+            close()
