@@ -23,7 +23,8 @@ class ServiceError(Exception):
 
 
 class Client:
-    """The service's endpoints as methods; `transport` lets a test call an ASGI app."""
+    """The service's endpoints as methods; `http` an httpx.Client of one's own (a test's
+    Starlette TestClient, which calls the ASGI app in process)."""
 
     def __init__(
         self,
@@ -31,12 +32,13 @@ class Client:
         *,
         token: str | None = None,
         timeout: float = 60.0,
-        transport: httpx.BaseTransport | None = None,
+        http: httpx.Client | None = None,
     ) -> None:
-        headers = {"Authorization": f"Bearer {token}"} if token else {}
-        self.http = httpx.Client(
-            base_url=base_url, headers=headers, timeout=timeout, transport=transport
-        )
+        if http is None:
+            http = httpx.Client(base_url=base_url, timeout=timeout)
+        if token:
+            http.headers["Authorization"] = f"Bearer {token}"
+        self.http = http
 
     def __enter__(self) -> Client:
         return self

@@ -1,0 +1,57 @@
+"""schemathesis, stateful over the served schema through the ASGI app: sequences of
+calls that follow the schema's links (a session made, then read, decided, observed,
+reset, deleted) never get a 5xx, and every answer matches the schema."""
+
+from __future__ import annotations
+
+import pytest
+
+schemathesis = pytest.importorskip("schemathesis")
+
+from hypothesis import HealthCheck, settings  # noqa: E402
+from schemathesis.checks import not_a_server_error  # noqa: E402
+from schemathesis.specs.openapi.checks import (  # noqa: E402
+    content_type_conformance,
+    response_schema_conformance,
+    status_code_conformance,
+)
+
+from taskstream.service import ServiceSettings, create_app  # noqa: E402
+
+CHECKS = [
+    not_a_server_error,
+    status_code_conformance,
+    content_type_conformance,
+    response_schema_conformance,
+]
+
+
+def test_every_model_in_the_schema_is_documented(tmp_path):
+    app = create_app(ServiceSettings(store=str(tmp_path / "s.sqlite")))
+    schema = app.openapi()
+    for name, model in schema["components"]["schemas"].items():
+        assert model.get("description"), name
+    for path, operations in schema["paths"].items():
+        for method, operation in operations.items():
+            assert operation.get("description") or operation.get("summary"), (method, path)
+
+
+def test_stateful_calls_never_fail_the_schema(tmp_path):
+    app = create_app(ServiceSettings(store=str(tmp_path / "s.sqlite"), max_sessions=8))
+    schema = schemathesis.openapi.from_asgi("/openapi.json", app)
+    machine = schema.as_state_machine()
+
+    class Machine(machine):
+        def validate_response(self, response, case, additional_checks=None, **kwargs):
+            case.validate_response(response, checks=CHECKS)
+
+    Machine.run(
+        settings=settings(
+            max_examples=25,
+            stateful_step_count=6,
+            deadline=None,
+            database=None,
+            derandomize=True,
+            suppress_health_check=list(HealthCheck),
+        )
+    )
