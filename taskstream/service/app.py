@@ -339,7 +339,7 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
                 f"{settings.max_sessions} (DELETE one, or serve with --max-sessions)",
                 allowed=f"at most {settings.max_sessions} sessions",
             )
-        raw = body.model_dump(exclude_none=True)
+        raw = body.model_dump()
         request = await anyio.to_thread.run_sync(check_request, raw)
         session_id = uuid.uuid4().hex
         created = datetime.now(UTC).isoformat(timespec="milliseconds")

@@ -72,6 +72,8 @@ def from_message(status: int, prefix: str, message: str, body=None) -> RequestEr
     name = match.group(0) if match else ""
     if name == prefix:  # "state: missing ..." names the part itself
         name = ""
+    elif prefix and name.startswith(prefix + "."):  # "observation.belt: ..." already has it
+        name = name[len(prefix) + 1 :]
     path = join(prefix, name)
     allowed = _ALLOWED.search(message)
     got = value_at(body, path) if body is not None else _MISSING

@@ -316,7 +316,7 @@ class Session:
             explanation(getattr(self.allocator, "last", None)),
         )
 
-    def _reset(self, seed: int | None) -> None:
+    def _reset(self, seed: int) -> None:
         if self.allocator is not None and callable(getattr(self.allocator, "reset", None)):
             self.allocator.reset(seed)
 
@@ -334,7 +334,9 @@ class Session:
         return self.model.action_name(robot), self.model.action_name(human)
 
     def submit_reset(self, seed: int | None) -> Future:
-        self.fallback_rule.reset(self.request.seed if seed is None else seed)
+        """Queue a new trial: the allocator reseeded (default: the session's seed)."""
+        seed = self.request.seed if seed is None else seed
+        self.fallback_rule.reset(seed)
         self.pending = None
         if self.belief is not None:
             self.belief.step = None

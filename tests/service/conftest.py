@@ -26,6 +26,12 @@ def make_client(tmp_path):
         opened.append(http)
         return Client(http=http)
 
+    def stop(client):
+        """Stop the app under `client` (its lifespan ends, as a service's would)."""
+        opened.remove(client.http)
+        client.http.__exit__(None, None, None)
+
+    make.stop = stop
     yield make
     for http in opened:
         http.__exit__(None, None, None)

@@ -99,7 +99,7 @@ def test_a_failing_allocator_is_answered_by_the_fallback(client):
 
 def test_requests_on_one_session_are_served_in_order(client):
     session = client.create_session(
-        {"n": 5}, "tests.service.helpers:RecordingAllocator", options={"seconds": 0.02}
+        {"n": 5}, "tests.service.helpers:RecordingAllocator", options={"seconds": 0.05}
     )
     helpers.SEEN.clear()
     steps = list(range(3, 9))
@@ -111,7 +111,7 @@ def test_requests_on_one_session_are_served_in_order(client):
         )
         thread.start()
         threads.append(thread)
-        time.sleep(0.005)  # each request arrives after the one before
+        time.sleep(0.01)  # each request arrives after the one before
     for thread in threads:
         thread.join()
     assert steps == helpers.SEEN
@@ -122,7 +122,7 @@ def test_a_restarted_service_answers_for_the_same_sessions(make_client, tmp_path
     session = first.create_session({"n": 4, "lr_bias": 1}, "heuristic", seed=3)
     state = {**STATE, "belt": [0, 1, 0, 1]}
     before = first.decide(session["id"], state, deadline_ms=1000)
-    first.http.__exit__(None, None, None)  # the service stops
+    make_client.stop(first)  # the service stops
 
     second = make_client()
     kept = second.wait_ready(session["id"])
