@@ -113,7 +113,8 @@ class Service:
 
     def restore(self, session_id: str, created: str, request: dict, counters: dict) -> Session:
         counters = {**counters, "restarts": counters.get("restarts", 0) + 1}
-        session = Session(session_id, check_request(request), created, counters)
+        checked = check_request(request, self.settings.modules)
+        session = Session(session_id, checked, created, counters)
         self.sessions[session_id] = session
         self.save(session)
         return session
@@ -340,7 +341,7 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
                 allowed=f"at most {settings.max_sessions} sessions",
             )
         raw = body.model_dump()
-        request = await anyio.to_thread.run_sync(check_request, raw)
+        request = await anyio.to_thread.run_sync(check_request, raw, settings.modules)
         session_id = uuid.uuid4().hex
         created = datetime.now(UTC).isoformat(timespec="milliseconds")
         session = Session(session_id, request, created)
@@ -426,10 +427,14 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
             reason = "building" if session.status == "building" else "deadline"
             if session.status == "failed":
                 reason = "failed"
-            if not future.cancel():  # running: it ends by itself, and is counted then
+            # A queued search is dropped, a running one ends by itself and is counted
+            # then; an observing session's always runs, since its allocator's belief
+            # takes the observation inside the decision.
+            if session.observes or not future.cancel():
                 future.add_done_callback(
                     lambda _: session.count(searches_past_deadline=1, add=True)
                 )
+            waited.cancel()  # nobody awaits it any more
         if searched is not None:
             robot, human = searched.robot, searched.human
             session.count(decisions=1, searched=1, add=True)

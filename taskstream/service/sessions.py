@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..allocators import HeuristicAllocator, make_allocator
+from ..allocators import HeuristicAllocator, make_allocator, registered_names
 from ..conveyor import ConveyorConfig, ConveyorModel, ConveyorState
 from ..conveyor.state import implied_tiredness
 from ..experiments.spec import (
@@ -66,9 +66,11 @@ class SessionRequest:
         }
 
 
-def check_request(body: dict) -> SessionRequest:
+def check_request(body: dict, modules: tuple[str, ...] = ()) -> SessionRequest:
     """Check a session's body with the experiment files' own checker; a mistake is a
-    RequestError at the body's path (`scenario.n`, `allocator.options.iterations`)."""
+    RequestError at the body's path (`scenario.n`, `allocator.options.iterations`).
+    An allocator named by import path must come from one of `modules` (prefixes)."""
+    _check_import_path(body["allocator"]["name"], modules)
     scenario = dict(body.get("scenario") or {})
     for key in EXPERIMENT_ONLY_KEYS:
         if key in scenario:
@@ -114,6 +116,24 @@ def check_request(body: dict) -> SessionRequest:
             got=scenario,
         )
     return SessionRequest(body, spec.scenarios[0], spec.allocators[0], int(body.get("seed", 0)))
+
+
+def _check_import_path(name: str, modules: tuple[str, ...]) -> None:
+    """Importing a module runs its code: only the service's allowed modules may be named."""
+    if not isinstance(name, str) or ":" not in name:
+        return
+    module = name.partition(":")[0]
+    if any(module == m or module.startswith(m + ".") for m in modules):
+        return
+    allowed = ", ".join(registered_names())
+    raise RequestError(
+        422,
+        "allocator.name",
+        f"allocator.name: got {name!r}; allowed: {allowed}, or an import path from a "
+        "module the service allows (serve --import-paths)",
+        allowed=f"{allowed}, or an import path from a module the service allows",
+        got=name,
+    )
 
 
 def _names_a_file(arrivals) -> bool:

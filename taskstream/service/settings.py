@@ -44,6 +44,12 @@ class ServiceSettings:
     max_deadline_ms: float = _setting(
         60_000.0, "TASKSTREAM_MAX_DEADLINE_MS", "longest deadline a decision may name"
     )
+    import_paths: str = _setting(
+        "",
+        "TASKSTREAM_IMPORT_PATHS",
+        "comma-separated module prefixes whose classes a session may name as its "
+        "allocator ('package.module:Class'); none by default, since importing runs code",
+    )
     margin_ms: float = _setting(
         2.0,
         "TASKSTREAM_MARGIN_MS",
@@ -62,6 +68,11 @@ class ServiceSettings:
                 f"margin_ms: got {self.margin_ms!r}; allowed: from 0 to below max_deadline_ms"
             )
 
+    @property
+    def modules(self) -> tuple[str, ...]:
+        """The module prefixes of `import_paths`."""
+        return tuple(m.strip() for m in self.import_paths.split(",") if m.strip())
+
     @classmethod
     def from_env(cls, environ=None, **overrides) -> ServiceSettings:
         """The settings from the environment (TASKSTREAM_*), then `overrides`."""
@@ -79,7 +90,7 @@ class ServiceSettings:
         out = {}
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if value is not None:
+            if value is not None and value != "":
                 out[f.metadata["env"]] = str(value)
         return out
 

@@ -52,6 +52,16 @@ def test_a_bad_session_names_the_field(client, body, path, got, words):
     assert client.sessions() == []
 
 
+def test_an_import_path_must_be_from_an_allowed_module(make_client):
+    client = make_client(import_paths="")
+    body = {"allocator": {"name": "tests.service.helpers:SlowAllocator"}}
+    response = client.http.post("/sessions", json=body)
+    assert response.status_code == 422
+    error = response.json()["error"]
+    assert error["path"] == "allocator.name"
+    assert "import-paths" in error["message"]
+
+
 def test_the_messages_are_the_experiment_files(client):
     from taskstream.experiments.spec import ExperimentFileError, from_tables
 

@@ -34,7 +34,7 @@ def serve(store: Path, port: int) -> subprocess.Popen:
     }
     process = subprocess.Popen(
         [sys.executable, "-m", "taskstream.cli", "serve", "--host", "127.0.0.1",
-         "--port", str(port), "--store", str(store)],
+         "--port", str(port), "--store", str(store), "--import-paths", "tests.service"],
         env=env, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
     )  # fmt: skip
     end = time.monotonic() + 120

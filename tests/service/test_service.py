@@ -117,7 +117,7 @@ def test_requests_on_one_session_are_served_in_order(client):
     assert steps == helpers.SEEN
 
 
-def test_a_restarted_service_answers_for_the_same_sessions(make_client, tmp_path):
+def test_a_restarted_service_answers_for_the_same_sessions(make_client):
     first = make_client()
     session = first.create_session({"n": 4, "lr_bias": 1}, "heuristic", seed=3)
     state = {**STATE, "belt": [0, 1, 0, 1]}
