@@ -29,6 +29,8 @@ def run_cell(client: Client, session: dict, seed: int, deadline_ms: float) -> tu
     """One trial of the session's scenario; returns (total reward, fallbacks used)."""
     configuration = session["configuration"]
     model = ConveyorModel(ConveyorConfig.from_dict(configuration["config"]))
+    if model.config.has_regime:  # run_episode also hands such a planner the regime
+        raise SystemExit("this example does not follow a bursty planner model's regime")
     source = make_arrivals(configuration["arrivals"], model.config.p_arrival)
     arrivals_rng, outcomes_rng, allocator_seed = trial_streams(seed)
     arrivals = source.draw(model.config.horizon, arrivals_rng)

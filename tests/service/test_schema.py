@@ -36,14 +36,39 @@ def test_every_model_in_the_schema_is_documented(tmp_path):
             assert operation.get("description") or operation.get("summary"), (method, path)
 
 
+#: Every other session is made with one of these (cheap) allocators, so that the links
+#: are followed to sessions that exist; the rest have generated bodies.
+CHOICES = [
+    {"name": "heuristic"},
+    {"name": "random"},
+    {"name": "mcts", "options": {"iterations": 20}},
+]
+
+
 def test_stateful_calls_never_fail_the_schema(tmp_path):
     app = create_app(ServiceSettings(store=str(tmp_path / "s.sqlite"), max_sessions=8))
+    service = app.state.service
     schema = schemathesis.openapi.from_asgi("/openapi.json", app)
     machine = schema.as_state_machine()
+    made = [0]
 
     class Machine(machine):
+        def before_call(self, case):
+            if case.method.upper() == "POST" and case.path == "/sessions":
+                made[0] += 1
+                if made[0] % 2:
+                    choice = CHOICES[(made[0] // 2) % len(CHOICES)]
+                    case.body = {"scenario": {"n": 3}, "allocator": choice, "seed": 1}
+
         def validate_response(self, response, case, additional_checks=None, **kwargs):
             case.validate_response(response, checks=CHECKS)
+
+        def teardown(self):
+            for session_id in service.store.ids():  # each scenario starts with none
+                service.store.remove(session_id)
+                session = service.sessions.pop(session_id, None)
+                if session is not None:
+                    session.close()
 
     Machine.run(
         settings=settings(
