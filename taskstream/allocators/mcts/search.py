@@ -240,7 +240,7 @@ def init_tree(nodes, states, counts, root_state):
     _new_node(nodes, states, counts, root_state, 0, 0)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_iterations(nodes, states, edges, edge_value, counts, order, p, iterations, opts, rule, rng):
     """Run `iterations` MCTS iterations on the tree rooted at node ROOT.
 
