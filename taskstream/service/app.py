@@ -315,6 +315,14 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
 
     @app.exception_handler(StarletteHTTPException)
     async def http_error(request: Request, err: StarletteHTTPException):
+        if err.status_code == 400:  # a body FastAPI could not parse (not UTF-8 JSON)
+            error = RequestError(
+                422,
+                "(body)",
+                f"body: not JSON ({err.detail}); allowed: a JSON body",
+                allowed="a JSON body",
+            )
+            return JSONResponse(error.body(), status_code=422)
         error = RequestError(err.status_code, "(url)", f"{request.url.path}: {err.detail}")
         return JSONResponse(error.body(), status_code=err.status_code, headers=err.headers)
 

@@ -4,6 +4,8 @@ reset, deleted) never get a 5xx, and every answer matches the schema."""
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 schemathesis = pytest.importorskip("schemathesis")
@@ -16,6 +18,7 @@ from schemathesis.specs.openapi.checks import (  # noqa: E402
     status_code_conformance,
 )
 
+from taskstream.conveyor import ConveyorState  # noqa: E402
 from taskstream.service import ServiceSettings, create_app  # noqa: E402
 
 CHECKS = [
@@ -24,6 +27,9 @@ CHECKS = [
     content_type_conformance,
     response_schema_conformance,
 ]
+
+
+START = ConveyorState.initial(3).to_dict()
 
 
 def test_every_model_in_the_schema_is_documented(tmp_path):
@@ -50,15 +56,19 @@ def test_stateful_calls_never_fail_the_schema(tmp_path):
     service = app.state.service
     schema = schemathesis.openapi.from_asgi("/openapi.json", app)
     machine = schema.as_state_machine()
-    made = [0]
 
     class Machine(machine):
         def before_call(self, case):
             if case.method.upper() == "POST" and case.path == "/sessions":
-                made[0] += 1
-                if made[0] % 2:
-                    choice = CHOICES[(made[0] // 2) % len(CHOICES)]
+                # chosen by the drawn body itself, so that a replay makes the same calls
+                drawn = len(json.dumps(case.body, default=str))
+                if drawn % 2:
+                    choice = CHOICES[(drawn // 2) % len(CHOICES)]
                     case.body = {"scenario": {"n": 3}, "allocator": choice, "seed": 1}
+            if case.method.upper() == "POST" and case.path.endswith("/decide"):
+                drawn = len(json.dumps(case.body, default=str))
+                if drawn % 2:  # a state the sessions above take
+                    case.body = {"state": START, "deadline_ms": 1 + drawn % 100}
 
         def validate_response(self, response, case, additional_checks=None, **kwargs):
             case.validate_response(response, checks=CHECKS)
@@ -72,7 +82,7 @@ def test_stateful_calls_never_fail_the_schema(tmp_path):
 
     Machine.run(
         settings=settings(
-            max_examples=25,
+            max_examples=40,
             stateful_step_count=6,
             deadline=None,
             database=None,
