@@ -15,6 +15,7 @@ import uuid
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 from datetime import UTC, datetime
+from functools import partial
 
 import anyio
 from fastapi import FastAPI, Request, Response
@@ -39,6 +40,7 @@ from .models import (
 from .sessions import Session, check_request, parse_observation
 from .settings import ServiceSettings
 from .store import SessionStore
+from .workers import SearchPool
 
 _ERRORS = {
     code: {"model": ErrorBody, "description": text}
@@ -92,6 +94,8 @@ class Service:
         self.settings = settings
         self.store = SessionStore(settings.store)
         self.sessions: dict[str, Session] = {}
+        self.pool = SearchPool(settings.search_processes)
+        """Where the sessions' allocators run (threads here when its size is 0)."""
         self._writes = ThreadPoolExecutor(1, thread_name_prefix="store")
         """Counter updates, written in order off the requests' path."""
 
@@ -114,7 +118,7 @@ class Service:
     def restore(self, session_id: str, created: str, request: dict, counters: dict) -> Session:
         counters = {**counters, "restarts": counters.get("restarts", 0) + 1}
         checked = check_request(request, self.settings.modules)
-        session = Session(session_id, checked, created, counters)
+        session = Session(session_id, checked, created, counters, self.pool.runner(session_id))
         self.sessions[session_id] = session
         self.save(session)
         return session
@@ -137,6 +141,7 @@ class Service:
             session.close()
         self._writes.shutdown(wait=True)
         self.store.close()
+        self.pool.close()
 
 
 def _info(session: Session) -> dict:
@@ -352,7 +357,7 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
         request = await anyio.to_thread.run_sync(check_request, raw, settings.modules)
         session_id = uuid.uuid4().hex
         created = datetime.now(UTC).isoformat(timespec="milliseconds")
-        session = Session(session_id, request, created)
+        session = Session(session_id, request, created, runner=service.pool.runner(session_id))
         service.store.add(session_id, created, raw, session.snapshot())
         service.sessions[session_id] = session
         response.headers["Location"] = f"/sessions/{session_id}"
@@ -438,11 +443,10 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
             # A queued search is dropped, a running one ends by itself and is counted
             # then; an observing session's always runs, since its allocator's belief
             # takes the observation inside the decision.
-            if session.observes or not future.cancel():
-                future.add_done_callback(
-                    lambda _: session.count(searches_past_deadline=1, add=True)
-                )
-            waited.cancel()  # nobody awaits it any more
+            if not session.observes:
+                session.drop(future)
+            future.add_done_callback(partial(_count_late, session))
+            waited.add_done_callback(_retrieve)  # nobody awaits it any more
         if searched is not None:
             robot, human = searched.robot, searched.human
             session.count(decisions=1, searched=1, add=True)
@@ -515,6 +519,18 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
         return _info(session)
 
     return app
+
+
+def _count_late(session: Session, future) -> None:
+    """A search answered by the fallback that ran anyway, to its end."""
+    if future.cancelled() or future.exception() is not None or future.result() is None:
+        return
+    session.count(searches_past_deadline=1, add=True)
+
+
+def _retrieve(future) -> None:
+    if not future.cancelled():
+        future.exception()
 
 
 def _given(session: Session, body: DecideRequest):

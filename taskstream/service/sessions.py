@@ -11,15 +11,13 @@ to its end, and the session's next job waits for it.
 from __future__ import annotations
 
 import dataclasses
-import math
 import threading
-import time
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..allocators import HeuristicAllocator, make_allocator, registered_names
+from ..allocators import HeuristicAllocator, registered_names
 from ..conveyor import ConveyorConfig, ConveyorModel, ConveyorState
 from ..conveyor.state import implied_tiredness
 from ..experiments.spec import (
@@ -31,6 +29,7 @@ from ..experiments.spec import (
 )
 from ..hidden import BeliefFilter, Observation
 from .errors import RequestError, from_message, join, value_at
+from .workers import Recipe, ThreadRunner, jsonable
 
 #: Scenario keys of experiment files that mean nothing for one session.
 EXPERIMENT_ONLY_KEYS = ("allocators", "exact", "trials")
@@ -228,45 +227,17 @@ def _fallback_state(seen: Observation, model: ConveyorModel) -> ConveyorState:
     return dataclasses.replace(state, human=dataclasses.replace(state.human, tiredness=implied))
 
 
-def explanation(last) -> dict | None:
-    """An allocator's `last` (its statistics of the last decision) as JSON."""
-    if last is None or not dataclasses.is_dataclass(last):
-        return None
-    return _jsonable(dataclasses.asdict(last))
-
-
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        value = float(value)
-        return round(value, 6) if math.isfinite(value) else None
-    if value is None or isinstance(value, str):
-        return value
-    return str(value)
-
-
-@dataclass
-class Searched:
-    """The allocator's own answer to one decision."""
-
-    robot: str
-    human: str
-    seconds: float
-    explanation: dict | None
-
-
 class Session:
-    """One cell's allocator, its fallback and its counters; its jobs run on one thread."""
+    """One cell's allocator (in its runner: a thread, or a search process), its fallback,
+    its belief and its counters."""
 
     def __init__(
-        self, session_id: str, request: SessionRequest, created: str, counters: dict | None = None
+        self,
+        session_id: str,
+        request: SessionRequest,
+        created: str,
+        counters: dict | None = None,
+        runner=None,
     ) -> None:
         self.id = session_id
         self.request = request
@@ -277,7 +248,6 @@ class Session:
         self.fallback_rule = HeuristicAllocator(self.model, seed=request.seed)
         self.status = "building"
         self.error: str | None = None
-        self.allocator = None
         self.counters = {
             "decisions": 0,
             "searched": 0,
@@ -298,54 +268,34 @@ class Session:
         """The session's belief over the hidden human's types, kept beside the allocator's
         own (which updates inside its decisions) so that a bad observation is refused
         before anything changes."""
-        self._jobs = ThreadPoolExecutor(1, thread_name_prefix=f"session-{session_id[:8]}")
-        self.built: Future = self._jobs.submit(self._build)
+        self.runner = runner if runner is not None else ThreadRunner(session_id)
+        spec = request.allocator
+        recipe = Recipe(
+            spec.name,
+            config,
+            spec.preset,
+            prior if self.observes else None,
+            spec.options,
+            request.seed,
+        )
+        self.built: Future = self.runner.submit("build", recipe)
+        self.built.add_done_callback(self._on_built)
 
-    # --- the session's thread ------------------------------------------------------
-    def _build(self) -> None:
-        tic = time.perf_counter()
-        spec, scenario = self.request.allocator, self.request.scenario
-        try:
-            self.allocator = make_allocator(
-                spec.name,
-                self.model,
-                seed=self.request.seed,
-                preset=spec.preset,
-                prior=scenario.hidden if self.observes else None,
-                **spec.options_dict,
-            )
-        except Exception as err:
-            self.error = f"building the allocator failed: {type(err).__name__}: {err}"
+    def _on_built(self, future: Future) -> None:
+        error = future.exception()
+        if error is not None:
+            self.error = f"building the allocator failed: {error}"
             self.status = "failed"
             return
-        self.count(build_seconds=round(time.perf_counter() - tic, 6))
+        self.count(build_seconds=round(future.result(), 6))
         self.status = "ready"
-
-    def _decide(self, given) -> Searched:
-        if self.closed:
-            raise RuntimeError("the session was deleted")
-        if self.allocator is None:
-            raise RuntimeError(self.error or "the allocator is not built")
-        tic = time.perf_counter()
-        robot, human = self.allocator.act(given)
-        seconds = time.perf_counter() - tic
-        return Searched(
-            self.model.action_name(robot),
-            self.model.action_name(human),
-            seconds,
-            explanation(getattr(self.allocator, "last", None)),
-        )
-
-    def _reset(self, seed: int) -> None:
-        if self.allocator is not None and callable(getattr(self.allocator, "reset", None)):
-            self.allocator.reset(seed)
 
     # --- the request's thread ------------------------------------------------------
     def submit_decide(self, given) -> Future:
         """Queue a decision; an observing session's observation is taken as decided."""
         if self.observes:
             self.pending = None
-        return self._jobs.submit(self._decide, given)
+        return self.runner.submit("decide", given)
 
     def fallback(self, given) -> tuple[str, str]:
         """Algorithm 1's joint action for what the decision was asked about."""
@@ -360,7 +310,7 @@ class Session:
         self.pending = None
         if self.belief is not None:
             self.belief.step = None
-        return self._jobs.submit(self._reset, seed)
+        return self.runner.submit("reset", seed)
 
     def observe(self, seen: Observation) -> np.ndarray:
         """Take what was seen into the session's belief (the allocator takes it at the
@@ -395,7 +345,7 @@ class Session:
                 {
                     "index": int(k),
                     "probability": round(float(probabilities[k]), 6),
-                    "traits": _jsonable(types[k]),
+                    "traits": jsonable(types[k]),
                 }
                 for k in order
             ],
@@ -410,14 +360,11 @@ class Session:
         with self._lock:
             return dict(self.counters)
 
-    def close(self) -> None:
-        """End the session: queued jobs are dropped, the running one ends, then the
-        allocator's own resources (a search's worker threads) are released."""
-        self.closed = True
-        self._jobs.submit(self._close_allocator)
-        self._jobs.shutdown(wait=False)
+    def drop(self, future: Future) -> None:
+        """Skip a queued decision whose deadline passed (a running one ends by itself)."""
+        self.runner.drop(future)
 
-    def _close_allocator(self) -> None:
-        close = getattr(self.allocator, "close", None)
-        if callable(close):
-            close()
+    def close(self) -> None:
+        """End the session: its runner closes the allocator after the running job."""
+        self.closed = True
+        self.runner.close()

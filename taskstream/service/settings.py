@@ -27,6 +27,12 @@ class ServiceSettings:
         "worker processes; each keeps its own copy of a session's allocator (its tree and "
         "belief), so a session's order is kept only with 1",
     )
+    search_processes: int = _setting(
+        os.cpu_count() or 1,
+        "TASKSTREAM_SEARCH_PROCESSES",
+        "processes the sessions' searches run in (sessions spread over them); 0: threads "
+        "of the service's own process, which share its GIL with the answers",
+    )
     store: str = _setting(
         "taskstream-sessions.sqlite",
         "TASKSTREAM_STORE",
@@ -61,6 +67,9 @@ class ServiceSettings:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise ValueError(f"{name}: got {value!r}; allowed: an integer >= 1")
+        procs = self.search_processes
+        if not isinstance(procs, int) or isinstance(procs, bool) or procs < 0:
+            raise ValueError(f"search_processes: got {procs!r}; allowed: an integer >= 0")
         if not self.max_deadline_ms > 0:
             raise ValueError(f"max_deadline_ms: got {self.max_deadline_ms!r}; allowed: > 0")
         if not 0 <= self.margin_ms < self.max_deadline_ms:

@@ -21,6 +21,7 @@ def make_client(tmp_path):
     def make(**settings):
         settings.setdefault("store", str(tmp_path / "sessions.sqlite"))
         settings.setdefault("import_paths", "tests.service")  # helpers' allocators
+        settings.setdefault("search_processes", 0)  # threads here: no process to start
         app = create_app(ServiceSettings(**settings))
         http = TestClient(app)
         http.__enter__()
