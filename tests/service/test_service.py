@@ -161,3 +161,21 @@ def test_a_reset_reseeds_the_allocator(client):
     again = [client.decide(session["id"], STATE)["robot"] for _ in range(6)]
     assert again == first
     assert client.session(session["id"])["counters"]["resets"] == 1
+
+
+def test_sessions_in_a_search_process(make_client):
+    client = make_client(search_processes=1)
+    fast = client.create_session({"n": 5}, "heuristic")["id"]
+    slow = client.create_session(
+        {"n": 5}, "tests.service.helpers:SlowAllocator", options={"seconds": 0.3}
+    )["id"]
+    answer = client.decide(fast, STATE, deadline_ms=5000)
+    assert answer["fallback"] is False
+    assert (answer["robot"], answer["human"]) == heuristic_choice(STATE, n=5)
+    assert client.decide(slow, STATE, deadline_ms=30)["reason"] == "deadline"
+    assert client.decide(slow, STATE, deadline_ms=30)["reason"] == "deadline"  # dropped
+    later = client.decide(slow, STATE, deadline_ms=5000)
+    assert later["fallback"] is False and later["robot"] == "goto_drop"
+    counters = client.session(slow)["counters"]
+    assert (counters["decisions"], counters["fallbacks"], counters["searched"]) == (3, 2, 1)
+    assert counters["searches_past_deadline"] == 1  # the dropped one never ran
