@@ -27,6 +27,7 @@ import numpy as np
 
 from ..allocators import make_allocator
 from ..conveyor import ConveyorConfig, ConveyorModel
+from ..hidden import Observation
 
 #: How much lower than the event loop the searches run, as a nice increment: with more
 #: searches than cores, the operating system still wakes the loop at once.
@@ -76,6 +77,12 @@ class Engine:
             prior=recipe.prior,
             **dict(recipe.options),
         )
+        # One decision now, then a reset: whatever compiles at a first call does so here,
+        # not in a decision's time; a reset makes the allocator as it was built.
+        state = self.model.initial_state()
+        seen = Observation.from_state(self.model, state) if recipe.prior is not None else state
+        self.allocator.act(seen)
+        self.reset(recipe.seed)
         return time.perf_counter() - tic
 
     def decide(self, given) -> Searched:

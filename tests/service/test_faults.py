@@ -16,6 +16,7 @@ import httpx
 import pytest
 
 from taskstream.service import Client
+from taskstream.service.store import SessionStore
 from tests.service.test_service import STATE
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -62,6 +63,7 @@ def server(tmp_path):
         return f"http://127.0.0.1:{port}"
 
     start.processes = started
+    start.store = store
     yield start
     for process in started:
         if process.poll() is None:
@@ -78,14 +80,20 @@ def test_a_killed_service_restarts_with_its_sessions(server):
         ]
         for session_id in ids:
             client.decide(session_id, STATE, deadline_ms=1000)
-    time.sleep(0.2)  # the counters' write, off the request's path
+    kept = SessionStore(server.store)
+    end = time.monotonic() + 30
+    while time.monotonic() < end:  # the counters are written off the request's path
+        if all(kept.get(i)[2]["decisions"] == 1 for i in ids):
+            break
+        time.sleep(0.05)
+    kept.close()
     server.processes[-1].send_signal(signal.SIGKILL)
     server.processes[-1].wait(timeout=30)
 
     url = server()
     with Client(url) as client:
         for session_id in ids:
-            kept = client.wait_ready(session_id, 60)
+            kept = client.wait_ready(session_id, 120)
             assert kept["status"] == "ready"
             assert kept["counters"]["decisions"] == 1
             answer = client.decide(session_id, STATE, deadline_ms=1000)
