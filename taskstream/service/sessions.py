@@ -148,6 +148,8 @@ def _at_body_path(message: str, body: dict) -> RequestError:
     path = where.replace("scenario[0]", "scenario").replace("allocator[0]", "allocator")
     if path == "scenario.allocators":  # an observing allocator without a hidden prior
         path = "scenario.hidden"
+    last = path.rpartition(".")[2]
+    reason = reason.removeprefix(f"{last}: ")  # an option's own "iterations: got 0; ..."
     line = f"{path}: {reason}" if reason else text
     error = from_message(422, "", line, body)
     error.path = path
