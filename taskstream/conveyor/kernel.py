@@ -102,14 +102,18 @@ def rest_location(n):
 @njit(cache=True, inline="always")
 def can_fail(s, human_action, p):
     """Whether tiredness can make this human action fail."""
-    if p[P_HUMAN_FAILURES] == 0:
+    # Arrays are read before the first branch: an inlined function that reads one after
+    # a branch leaves reference-count updates that no pass removes (docs/performance.md).
+    n = belt_length(p)
+    text_rule = p[P_HUMAN_FAILURES] == 0
+    valid_putdown = can_putdown(s[HUMAN_POS], s[HUMAN_HAS_BOX], n)
+    if text_rule:
         return True  # the paper's text: every action
     # the paper's code: goto_i, goto_drop and a valid putdown; pickup and rest never fail.
-    n = belt_length(p)
     if human_action <= n + 1:
         return human_action != n
     if human_action == n + 2:
-        return can_putdown(s[HUMAN_POS], s[HUMAN_HAS_BOX], n)
+        return valid_putdown
     return False
 
 
@@ -117,11 +121,11 @@ def can_fail(s, human_action, p):
 def human_fail_prob(s, human_action, p):
     """Probability that the human's action has no effect this step (the human model's
     failure chance, for the actions that can fail)."""
-    if not can_fail(s, human_action, p):
-        return 0.0
-    return human_fail_chance(
+    fails = can_fail(s, human_action, p)
+    chance = human_fail_chance(
         get_tiredness(s), get_real(s, HUMAN_ACTIVE), get_real(s, HUMAN_FATIGUED), p
     )
+    return chance if fails else 0.0
 
 
 @njit(cache=True, inline="always")
@@ -164,11 +168,11 @@ def human_dest_prob(target, dest, p):
     from the target to lr_bias inclusive.
     """
     bias = np.int64(p[P_LR_BIAS])
+    follow = p[P_HUMAN_FOLLOW]
     low = min(target, bias)
     high = max(target, bias)
     if dest < low or dest > high:
         return 0.0
-    follow = p[P_HUMAN_FOLLOW]
     spread = (1.0 - follow) / (high - low + 1)
     if dest == target:
         return follow + spread
@@ -180,9 +184,10 @@ def robot_dest_prob(target, dest, p):
     """P(robot's tentative cell is dest | sent to cell target): a neighbour off the belt
     gives its share back to the target."""
     n = belt_length(p)
-    side = (1.0 - p[P_ROBOT_ACCURACY]) / 2.0
+    accuracy = p[P_ROBOT_ACCURACY]
+    side = (1.0 - accuracy) / 2.0
     if dest == target:
-        prob = p[P_ROBOT_ACCURACY]
+        prob = accuracy
         if target == 0:
             prob += side
         if target == n - 1:
@@ -205,18 +210,23 @@ def planner_arrival_p(s, p):
     the schedule's entry for step t = s[TIME_STEP] + 1 (its last entry past its end), or
     the bursty model's rate of the regime s[REGIME]."""
     steps = np.int64(p[P_ARRIVAL_STEPS])
-    if steps == 0:
-        return p[P_ARRIVAL]
-    if steps == ARRIVAL_BURSTY:
-        return p[P_ARRIVAL_TABLE + s[REGIME]]
-    return p[P_ARRIVAL_TABLE + min(s[TIME_STEP], steps - 1)]
+    rate = p[P_ARRIVAL]
+    regime = s[REGIME]
+    t = s[TIME_STEP]
+    # Read before branching (see `can_fail`); with steps 0 the slot read is a fixed one.
+    entry = regime if steps == ARRIVAL_BURSTY else min(t, steps - 1)
+    table_rate = p[P_ARRIVAL_TABLE + entry]
+    return rate if steps == 0 else table_rate
 
 
 @njit(cache=True, inline="always")
 def regime_switch_p(s, p):
     """P(the bursty model's regime switches after the step from `s`): to_busy when calm,
-    to_calm when busy. The switch comes after the step's arrival, independent of it."""
-    return p[P_ARRIVAL_TABLE + BURSTY_SWITCH + s[REGIME]]
+    to_calm when busy. The switch comes after the step's arrival, independent of it.
+
+    Meaningless but safe to read under another planner model (the slot is clipped to
+    `p`), so that the sampler reads it before it branches (see `can_fail`)."""
+    return p[min(P_ARRIVAL_TABLE + BURSTY_SWITCH + s[REGIME], p.shape[0] - 1)]
 
 
 @njit(cache=True, inline="always")
@@ -236,6 +246,9 @@ def robot_tentative(s, robot_action, robot_dest, p):
     n = belt_length(p)
     r_pos = s[ROBOT_POS]
     r_box = s[ROBOT_HAS_BOX]
+    belt = s[BELT]
+    invalid_to = robot_invalid_destination(r_pos, n, p)
+    rest_to = rest_destination(r_pos, n, p)
     r_new = r_pos
     r_picks = False
     r_puts = False
@@ -244,15 +257,15 @@ def robot_tentative(s, robot_action, robot_dest, p):
     elif robot_action == n + 1:  # goto_drop
         r_new = n
     elif robot_action == n:  # pickup
-        r_picks = can_pickup(r_pos, r_box, s[BELT], n)
+        r_picks = can_pickup(r_pos, r_box, belt, n)
         if not r_picks:
-            r_new = robot_invalid_destination(r_pos, n, p)
+            r_new = invalid_to
     elif robot_action == n + 2:  # putdown
         r_puts = can_putdown(r_pos, r_box, n)
         if not r_puts:
-            r_new = robot_invalid_destination(r_pos, n, p)
+            r_new = invalid_to
     elif robot_action == n + 3:  # rest
-        r_new = rest_destination(r_pos, n, p)
+        r_new = rest_to
     return r_new, r_picks, r_puts
 
 
@@ -286,6 +299,11 @@ def apply_outcome(
     missed = s[MISSED]
     t = s[TIME_STEP] + 1
     regime = s[REGIME]
+    # Every read of s and p that a branch below needs comes first (see `can_fail`).
+    h_rest_to = rest_destination(h_pos, n, p)
+    collision_to = collision_destination(n, p)
+    # 2. (read here) The robot's tentative outcome, from s alone.
+    r_new, r_picks, r_puts = robot_tentative(s, robot_action, robot_dest, p)
 
     events = 0
     taken = np.int64(0)  # bit mask of cells picked up this step
@@ -309,7 +327,7 @@ def apply_outcome(
             events |= EV_HUMAN_PUTDOWN
     elif human_action == rest:
         rest_took_effect = True
-        h_pos = rest_destination(h_pos, n, p)
+        h_pos = h_rest_to
     # Fatigue: the human model's step, from the state before it.
     resting = is_resting(rest_took_effect, h_pos, n, p)
     tired, active, fatigued = human_after(tired, active, fatigued, since_rest, resting, p)
@@ -319,13 +337,12 @@ def apply_outcome(
     else:
         since_rest += 1
 
-    # 2. The robot's tentative outcome, from s alone.
-    r_new, r_picks, r_puts = robot_tentative(s, robot_action, robot_dest, p)
+    # 2. The robot's tentative outcome: r_new, r_picks and r_puts, read above.
 
     # 3. Collision: only final positions count; both agents may share the rest location.
     if r_new == h_pos and r_new != rest_at:
         events |= EV_COLLISION
-        r_pos = collision_destination(n, p)
+        r_pos = collision_to
     else:
         r_pos = r_new
         if r_picks:
@@ -383,8 +400,7 @@ def _pick_cell(u, target, p, is_human):
 @njit(cache=True, inline="always")
 def switch_regime(out, switched):
     """The bursty model's regime switch, after `apply_outcome` wrote `out`."""
-    if switched:
-        out[REGIME] = 1 - out[REGIME]
+    out[REGIME] ^= np.int64(switched)  # 0 <-> 1; written either way (see `can_fail`)
 
 
 @njit(cache=True, inline="always")
@@ -412,24 +428,21 @@ def sample_outcome_step(
     """
     n = belt_length(p)
     failed = u_fail < human_fail_prob(s, human_action, p)
+    bursty = has_regime(p)
+    p_box = planner_arrival_p(s, p)
+    p_switch = regime_switch_p(s, p)
     h_dest = 0
     if not failed and human_action < n:
         h_dest = _pick_cell(u_human, human_action, p, True)
     r_dest = 0
     if robot_action < n:
         r_dest = _pick_cell(u_robot, robot_action, p, False)
-    if not has_regime(p):
-        if arrival == ARRIVAL_RANDOM:
-            arrival = 1 if u_arrival < planner_arrival_p(s, p) else 0
-        return apply_outcome(s, out, robot_action, human_action, failed, h_dest, r_dest, arrival, p)
-    p_box = planner_arrival_p(s, p)
-    p_switch = regime_switch_p(s, p)
     drawn = arrival == ARRIVAL_RANDOM
     if drawn:
         arrival = 1 if u_arrival < p_box else 0
-    u_switch = _switch_uniform(u_arrival, p_box, drawn, arrival)
+    # One apply_outcome for both models: each inlined copy costs reference counts too.
     events = apply_outcome(s, out, robot_action, human_action, failed, h_dest, r_dest, arrival, p)
-    switch_regime(out, u_switch < p_switch)
+    switch_regime(out, bursty and _switch_uniform(u_arrival, p_box, drawn, arrival) < p_switch)
     return events
 
 

@@ -68,10 +68,13 @@ def _joint_is_legal(s, action, n_actions, p):
 @njit(cache=True, inline="always")
 def rollout_action(s, p, n_actions, opts, rule, rng):
     """The joint action a rollout takes in state `s`."""
-    if opts[O_ROLLOUT] == ROLLOUT_HEURISTIC:
+    # The settings are read before the first branch (see kernel.can_fail).
+    heuristic = opts[O_ROLLOUT] == ROLLOUT_HEURISTIC
+    legal_only = opts[O_LEGAL_ONLY] == 1
+    if heuristic:
         robot, human = rule_choice(s, p, rule)
         return resolve_random_cell(robot, n_actions - 4, rng), human
-    if opts[O_LEGAL_ONLY] == 1:
+    if legal_only:
         robot = nth_legal(s, ROBOT, rng.integers(0, legal_count(s, ROBOT, p)), p)
         human = nth_legal(s, HUMAN, rng.integers(0, legal_count(s, HUMAN, p)), p)
         return robot, human
@@ -125,7 +128,8 @@ def _new_edge(nodes, edges, edge_value, counts, node, action):
 @njit(cache=True, inline="always")
 def _arm_count(state, p, n_joint, opts):
     """How many arms a node in `state` has: every joint action, or the legal ones."""
-    if opts[O_LEGAL_ONLY] == 1:
+    legal_only = opts[O_LEGAL_ONLY] == 1
+    if legal_only:
         return legal_count(state, ROBOT, p) * legal_count(state, HUMAN, p)
     return n_joint
 
@@ -160,7 +164,8 @@ def _next_untried(nodes, node, state, order, p, n_actions, opts, rule, rng):
     action, so a fresh node is first valued by following that policy from it;
     then the node's order (`_peek_untried`).
     """
-    if opts[O_ROLLOUT_FIRST] == 1 and nodes[node, N_TRIED] == 0:
+    first = opts[O_ROLLOUT_FIRST] == 1 and nodes[node, N_TRIED] == 0
+    if first:
         robot, human = rollout_action(state, p, n_actions, opts, rule, rng)
         action = robot * n_actions + human
         nodes[node, N_FIRST_ACTION] = action
@@ -205,16 +210,19 @@ def _expands(nodes, edges, edge_value, node, state, order, p, n_actions, opts):
     """
     n_arms = _arm_count(state, p, n_actions * n_actions, opts)
     tried = nodes[node, N_TRIED]
+    visits = nodes[node, N_VISITS]
+    floor = opts[O_UNPULLED_FLOOR]
+    widening = opts[O_WIDENING]
+    exploration = opts[O_EXPLORATION]
     if tried >= n_arms:
         return False
-    floor = opts[O_UNPULLED_FLOOR]
     if floor <= 0.0:
-        return tried < _arms_allowed(nodes[node, N_VISITS], n_arms, opts[O_WIDENING])
+        return tried < _arms_allowed(visits, n_arms, widening)
     if tried == 0:
         return True
-    log_n = math.log(nodes[node, N_VISITS] + 1)
-    _, best_score = _ucb_edge(nodes, edges, edge_value, node, opts[O_EXPLORATION], log_n)
-    return opts[O_EXPLORATION] * math.sqrt(log_n / floor) > best_score
+    log_n = math.log(visits + 1)
+    _, best_score = _ucb_edge(nodes, edges, edge_value, node, exploration, log_n)
+    return exploration * math.sqrt(log_n / floor) > best_score
 
 
 @njit(cache=True, inline="always")
@@ -257,6 +265,7 @@ def run_iterations(nodes, states, edges, edge_value, counts, order, p, iteration
     discount = opts[O_DISCOUNT]
     exploration = opts[O_EXPLORATION]
     floored = opts[O_UNPULLED_FLOOR] > 0.0
+    root_reward = opts[O_ROOT_REWARD] != 0
     path_nodes = np.empty(max_depth + 2, dtype=np.int64)
     path_edges = np.empty(max_depth + 2, dtype=np.int64)
     path_rewards = np.empty(max_depth + 2, dtype=np.float64)
@@ -282,7 +291,7 @@ def run_iterations(nodes, states, edges, edge_value, counts, order, p, iteration
             sample_step(cur, cur, action // n_actions, action % n_actions, p, rng, ARRIVAL_RANDOM)
             path_edges[length] = e
             path_rewards[length] = step_reward(cur, p)
-            if length == 0 and opts[O_ROOT_REWARD] == 0:
+            if length == 0 and not root_reward:
                 path_rewards[length] = 0.0
             length += 1
             child = NONE if expanding else _find_child(edges, nodes, states, e, cur)

@@ -189,8 +189,10 @@ def _chores(pos, has_box, belt, n):
 def _candidates(belt, n, rule):
     """Bit mask of the target cells: a box there now ('current_cell'), or next step (a box
     at cell + 1), plus cell n-1 when the rule assumes a box beyond the entry."""
-    cells = belt if rule[R_TARGET] == 0 else belt >> 1
-    if rule[R_ENTRY_BOX] == 1:
+    next_step = rule[R_TARGET] != 0
+    entry_box = rule[R_ENTRY_BOX] == 1
+    cells = belt >> 1 if next_step else belt
+    if entry_box:
         cells |= np.int64(1) << (n - 1)
     return cells
 
@@ -206,19 +208,32 @@ def rule_choice(s, p, rule):
     the human ends at, if it yields); else the lowest candidate cell the human is not
     sent to (or the one farthest from lr_bias), if it seeks boxes; else its fallback.
     """
+    # Every slot of s, p and rule is read before the first branch: an inlined function
+    # that reads an array after a branch leaves reference-count updates in the caller's
+    # loop (docs/performance.md).
     n = np.int64(p[P_N])
+    bias = np.int64(p[P_LR_BIAS])
+    rest_stays = p[P_REST_LOCATION] == 0
     belt = s[BELT]
-    cells = _candidates(belt, n, rule)
+    h_pos, h_box = s[HUMAN_POS], s[HUMAN_HAS_BOX]
+    r_pos, r_box = s[ROBOT_POS], s[ROBOT_HAS_BOX]
     tired = get_tiredness(s)
     may_rest = s[TIME_STEP] < rule[R_LAST_REST]
-    bias = np.int64(p[P_LR_BIAS])
-    if may_rest and tired >= rule[R_REST_THRESHOLD]:
+    rests = may_rest and tired >= rule[R_REST_THRESHOLD]
+    nearest_bias = rule[R_TARGET] == 1
+    rest_when_idle = rule[R_REST_WHEN_IDLE] == 1
+    robot_yields = rule[R_ROBOT_YIELDS] == 1
+    seeks_box = rule[R_ROBOT_SEEKS_BOX] == 1
+    lowest_box = rule[R_ROBOT_TARGET] == 0
+    lowest_free = rule[R_ROBOT_FALLBACK] == 1
+    cells = _candidates(belt, n, rule)
+    if rests:
         human = n + 3
     else:
-        human = _chores(s[HUMAN_POS], s[HUMAN_HAS_BOX], belt, n)
+        human = _chores(h_pos, h_box, belt, n)
         if human < 0:
             human = n - 1
-            if rule[R_TARGET] == 1:
+            if nearest_bias:
                 best = n + 1  # a distance larger than any real one
                 for cell in range(n):
                     if (cells >> cell) & 1 == 1:
@@ -228,33 +243,34 @@ def rule_choice(s, p, rule):
                             human = cell
             elif cells != 0:
                 human = _lowest_bit(cells)
-            if cells == 0 and rule[R_REST_WHEN_IDLE] == 1 and may_rest and tired > 0.0:
+            if cells == 0 and rest_when_idle and may_rest and tired > 0.0:
                 human = n + 3
     target = human if human < n else NO_TARGET
-    robot = _chores(s[ROBOT_POS], s[ROBOT_HAS_BOX], belt, n)
-    yields = rule[R_ROBOT_YIELDS] == 1 and (robot == n + 1 or robot == n + 2)
-    if yields and _human_ends_at_drop(s[HUMAN_POS], human, n, p):
+    robot = _chores(r_pos, r_box, belt, n)
+    yields = robot_yields and (robot == n + 1 or robot == n + 2)
+    if yields and _human_ends_at_drop(h_pos, human, n, rest_stays):
         robot = n + 3
     if robot < 0:
         robot = RANDOM_CELL
-        if rule[R_ROBOT_SEEKS_BOX] == 1:
+        if seeks_box:
             free = cells if target < 0 else cells & ~(np.int64(1) << target)
             if free != 0:
-                if rule[R_ROBOT_TARGET] == 0:
+                if lowest_box:
                     robot = _lowest_bit(free)
                 else:
                     robot = _farthest_bit(free, bias, n)
-        if robot == RANDOM_CELL and rule[R_ROBOT_FALLBACK] == 1:
+        if robot == RANDOM_CELL and lowest_free:
             robot = 1 if target == 0 and n > 1 else 0
     return robot, human
 
 
 @njit(cache=True, inline="always")
-def _human_ends_at_drop(pos, human, n, p):
-    """Whether the human's action, if it does not fail, leaves it at the drop-off."""
+def _human_ends_at_drop(pos, human, n, rest_stays):
+    """Whether the human's action, if it does not fail, leaves it at the drop-off
+    (`rest_stays`: a rest keeps the agent where it is)."""
     if human == n + 1:
         return True
-    stays = human == n or human == n + 2 or (human == n + 3 and p[P_REST_LOCATION] == 0)
+    stays = human == n or human == n + 2 or (human == n + 3 and rest_stays)
     return pos == n and stays
 
 

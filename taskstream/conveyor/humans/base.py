@@ -46,9 +46,11 @@ def human_block(p):
 @njit(cache=True, inline="always")
 def model_code(p):
     start = human_block(p)
-    if start >= p.shape[0]:
+    size = p.shape[0]
+    code = p[min(start, size - 1)]  # read before the branch (see kernel.can_fail)
+    if start >= size:
         return PAPER_CODE
-    return np.int64(p[start])
+    return np.int64(code)
 
 
 @njit(cache=True, inline="always")

@@ -58,10 +58,27 @@ class PaperHuman:
 @njit(cache=True, inline="always")
 def tiredness_after(since_rest_before, p):
     """Tiredness after a step without rest, from the time since rest before the step."""
+    counts_after, real_values, most, rate = _tiredness_rules(p)
+    return _tiredness(since_rest_before, counts_after, real_values, most, rate)
+
+
+@njit(cache=True, inline="always")
+def _tiredness_rules(p):
+    """(counts after the step, real values, max_tiredness, fatigue_rate) from `p`."""
+    return (
+        p[P_TIREDNESS_COUNT] == 0,
+        p[P_TIREDNESS_VALUES] == 0,
+        p[P_MAX_TIREDNESS],
+        p[P_FATIGUE_RATE],
+    )
+
+
+@njit(cache=True, inline="always")
+def _tiredness(since_rest_before, counts_after, real_values, most, rate):
     # The paper's text counts after the step, its code the count before it.
-    count = since_rest_before + 1 if p[P_TIREDNESS_COUNT] == 0 else since_rest_before
-    value = p[P_MAX_TIREDNESS] * (1.0 - math.exp(-p[P_FATIGUE_RATE] * count))
-    if p[P_TIREDNESS_VALUES] == 0:
+    count = since_rest_before + 1 if counts_after else since_rest_before
+    value = most * (1.0 - math.exp(-rate * count))
+    if real_values:
         return value  # the paper's text: real
     return float(round(value))  # the paper's code: Python's round, to the nearest integer
 
@@ -69,9 +86,12 @@ def tiredness_after(since_rest_before, p):
 @njit(cache=True, inline="always")
 def after(tired, active, fatigued, since_rest_before, resting, p):
     """(tiredness, active, fatigued) after a step; the fractions are not this model's."""
+    # p is read before the first branch (see kernel.can_fail).
+    recovery = p[P_REST_RECOVERY]
+    counts_after, real_values, most, rate = _tiredness_rules(p)
     if resting:
-        return max(0.0, tired - p[P_REST_RECOVERY]), active, fatigued
-    return tiredness_after(since_rest_before, p), active, fatigued
+        return max(0.0, tired - recovery), active, fatigued
+    return _tiredness(since_rest_before, counts_after, real_values, most, rate), active, fatigued
 
 
 @njit(cache=True, inline="always")
