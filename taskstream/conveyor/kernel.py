@@ -18,6 +18,7 @@ States are int64 rows laid out as in `layout`; `p` is `ConveyorConfig.params()`.
 
 import numpy as np
 from numba import njit
+from numba.np.random.random_methods import buffered_bounded_lemire_uint32
 
 from .config import (
     ARRIVAL_BURSTY,
@@ -456,6 +457,17 @@ def sample_step(s, out, robot_action, human_action, p, rng, arrival):
     return sample_outcome_step(
         s, out, robot_action, human_action, p, u_fail, u_human, u_robot, u_arrival, arrival
     )
+
+
+@njit(cache=True, inline="always")
+def draw_below(rng, high):
+    """`rng.integers(0, high)` for 1 <= high < 2**32: the same draw from the same stream
+    (Numba's own routine), without the one-element array that `integers` allocates and
+    frees for a single draw, which costs more than the draw."""
+    top = np.int64(high) - np.int64(1)
+    if top == 0:
+        return np.int64(0)  # as `integers` does: no draw
+    return np.int64(buffered_bounded_lemire_uint32(rng.bit_generator, top))
 
 
 @njit(cache=True)

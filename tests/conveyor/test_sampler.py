@@ -7,9 +7,17 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from numba import njit
 from scipy.stats import chisquare
 
-from taskstream.conveyor import ConveyorConfig, ConveyorModel, ConveyorState, HumanState, RobotState
+from taskstream.conveyor import (
+    ConveyorConfig,
+    ConveyorModel,
+    ConveyorState,
+    HumanState,
+    RobotState,
+    kernel,
+)
 from taskstream.conveyor.state import validate_state
 from tests import reference
 from tests.strategies import SIZES, configs, random_play, states
@@ -188,3 +196,26 @@ def test_reachable_transitions_sum_to_one_and_keep_agents_apart(n, seed, steps):
         for _, nxt, _ in rows:
             assert nxt.human.pos != nxt.robot.pos
             validate_state(nxt, model.config)
+
+
+@njit
+def _draws_both_ways(highs, mine, theirs):
+    """Each bound's draw by `kernel.draw_below` from `mine` and by `Generator.integers`
+    from `theirs`; then one uniform from each (whether the streams stay aligned)."""
+    out = np.empty((2, highs.shape[0] + 1))
+    for i in range(highs.shape[0]):
+        out[0, i] = kernel.draw_below(mine, highs[i])
+        out[1, i] = theirs.integers(0, highs[i])
+    out[0, -1] = mine.random()
+    out[1, -1] = theirs.random()
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2024])
+def test_draw_below_is_integers_draw_for_draw(seed):
+    # Bounds 1 (no draw at all), small ones like the searches', and one past 2**31.
+    highs = np.array([1, 2, 3, 5, 1, 9, 81, 289, 7, 2**31 + 5, 1, 4] * 50, dtype=np.int64)
+    rngs = np.random.default_rng(seed), np.random.default_rng(seed)
+    mine, theirs = _draws_both_ways(highs, *rngs)
+    assert np.array_equal(mine, theirs)
+    assert mine[:-1].max() > 2**30  # the large bound was drawn from, not clipped

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from ...conveyor.config import P_N
-from ...conveyor.kernel import ARRIVAL_RANDOM, sample_step, step_reward
+from ...conveyor.kernel import ARRIVAL_RANDOM, draw_below, sample_step, step_reward
 from ...conveyor.layout import STATE_SIZE, row_equals
 from ...conveyor.masks import HUMAN, ROBOT, is_legal, legal_count, nth_legal
 from ..rules.choice import resolve_random_cell, rule_choice
@@ -75,10 +75,10 @@ def rollout_action(s, p, n_actions, opts, rule, rng):
         robot, human = rule_choice(s, p, rule)
         return resolve_random_cell(robot, n_actions - 4, rng), human
     if legal_only:
-        robot = nth_legal(s, ROBOT, rng.integers(0, legal_count(s, ROBOT, p)), p)
-        human = nth_legal(s, HUMAN, rng.integers(0, legal_count(s, HUMAN, p)), p)
+        robot = nth_legal(s, ROBOT, draw_below(rng, legal_count(s, ROBOT, p)), p)
+        human = nth_legal(s, HUMAN, draw_below(rng, legal_count(s, HUMAN, p)), p)
         return robot, human
-    return rng.integers(0, n_actions), rng.integers(0, n_actions)
+    return draw_below(rng, n_actions), draw_below(rng, n_actions)
 
 
 @njit(cache=True, inline="always")
@@ -296,7 +296,7 @@ def run_iterations(nodes, states, edges, edge_value, counts, order, p, iteration
             length += 1
             child = NONE if expanding else _find_child(edges, nodes, states, e, cur)
             if child == NONE:
-                offset = 0 if floored else rng.integers(0, n_joint)
+                offset = 0 if floored else draw_below(rng, n_joint)
                 child = _new_node(nodes, states, counts, cur, nodes[node, N_DEPTH] + 1, offset)
                 _attach_child(edges, nodes, e, child)
                 path_nodes[length] = child

@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from ...conveyor.config import P_LR_BIAS, P_N, P_REST_LOCATION
-from ...conveyor.kernel import can_pickup, can_putdown
+from ...conveyor.kernel import can_pickup, can_putdown, draw_below
 from ...conveyor.layout import (
     BELT,
     HUMAN_HAS_BOX,
@@ -255,10 +255,7 @@ def rule_choice(s, p, rule):
         if seeks_box:
             free = cells if target < 0 else cells & ~(np.int64(1) << target)
             if free != 0:
-                if lowest_box:
-                    robot = _lowest_bit(free)
-                else:
-                    robot = _farthest_bit(free, bias, n)
+                robot = _lowest_bit(free) if lowest_box else _farthest_bit(free, bias, n)
         if robot == RANDOM_CELL and lowest_free:
             robot = 1 if target == 0 and n > 1 else 0
     return robot, human
@@ -313,5 +310,5 @@ def greedy_choice(s, p):
 @njit(cache=True, inline="always")
 def resolve_random_cell(robot, n, rng):
     if robot == RANDOM_CELL:
-        return rng.integers(0, n)
+        return draw_below(rng, n)
     return robot
