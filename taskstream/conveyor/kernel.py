@@ -13,7 +13,9 @@ and the arrival probability. The sampler (`sample_step`) and the exact
 enumeration (`enumerate_transitions`) are both built from these, so the
 simulator, the planners' rollouts and dynamic programming share one rulebook.
 
-States are int64 rows laid out as in `layout`; `p` is `ConveyorConfig.params()`.
+States are int64 rows laid out as in `layout`; `p` is `ConveyorConfig.params()`, and
+`k` its `constants.StepConstants`: a loop of steps reads them once and calls the `*_with`
+functions, which take both; the plain ones take `p` and read `k` themselves.
 """
 
 import numpy as np
@@ -23,22 +25,13 @@ from numba.np.random.random_methods import buffered_bounded_lemire_uint32
 from .config import (
     ARRIVAL_BURSTY,
     BURSTY_SWITCH,
-    P_ARRIVAL,
-    P_ARRIVAL_STEPS,
     P_ARRIVAL_TABLE,
-    P_COLLISION_TO,
     P_DELIVERY_REWARD,
-    P_HUMAN_FAILURES,
-    P_HUMAN_FOLLOW,
-    P_LR_BIAS,
     P_N,
-    P_REST_LOCATION,
-    P_RESTING,
-    P_ROBOT_ACCURACY,
-    P_ROBOT_INVALID,
     P_STEP_COST,
 )
-from .humans.engine import human_after, human_fail_chance
+from .constants import step_constants
+from .humans.engine import human_after_with, human_fail_chance_with
 from .humans.paper import tiredness_after  # noqa: F401 (the paper's rule, long imported from here)
 from .layout import (
     BELT,
@@ -101,12 +94,12 @@ def rest_location(n):
 
 
 @njit(cache=True, inline="always")
-def can_fail(s, human_action, p):
+def can_fail(s, human_action, k):
     """Whether tiredness can make this human action fail."""
     # Arrays are read before the first branch: an inlined function that reads one after
     # a branch leaves reference-count updates that no pass removes (docs/performance.md).
-    n = belt_length(p)
-    text_rule = p[P_HUMAN_FAILURES] == 0
+    n = k.n
+    text_rule = k.human_failures == 0
     valid_putdown = can_putdown(s[HUMAN_POS], s[HUMAN_HAS_BOX], n)
     if text_rule:
         return True  # the paper's text: every action
@@ -119,57 +112,57 @@ def can_fail(s, human_action, p):
 
 
 @njit(cache=True, inline="always")
-def human_fail_prob(s, human_action, p):
+def human_fail_prob(s, human_action, p, k):
     """Probability that the human's action has no effect this step (the human model's
     failure chance, for the actions that can fail)."""
-    fails = can_fail(s, human_action, p)
-    chance = human_fail_chance(
-        get_tiredness(s), get_real(s, HUMAN_ACTIVE), get_real(s, HUMAN_FATIGUED), p
+    fails = can_fail(s, human_action, k)
+    chance = human_fail_chance_with(
+        get_tiredness(s), get_real(s, HUMAN_ACTIVE), get_real(s, HUMAN_FATIGUED), p, k
     )
     return chance if fails else 0.0
 
 
 @njit(cache=True, inline="always")
-def rest_destination(pos, n, p):
+def rest_destination(pos, n, k):
     """Where an agent's rest leaves it."""
-    if p[P_REST_LOCATION] == 0:
+    if k.rest_location == 0:
         return pos  # the paper's text: rest keeps the agent where it is
     return rest_location(n)  # the paper's code: rest moves it to the shared location
 
 
 @njit(cache=True, inline="always")
-def is_resting(rest_took_effect, new_pos, n, p):
+def is_resting(rest_took_effect, new_pos, n, k):
     """Whether the human recovers this step."""
-    if p[P_RESTING] == 0:
+    if k.resting == 0:
         return rest_took_effect  # the paper's text: a rest action that did not fail
     return new_pos == rest_location(n)  # the paper's code: it ends the step at the rest location
 
 
 @njit(cache=True, inline="always")
-def robot_invalid_destination(pos, n, p):
+def robot_invalid_destination(pos, n, k):
     """Where a robot's pickup or putdown whose precondition fails leaves it."""
-    if p[P_ROBOT_INVALID] == 0:
+    if k.robot_invalid == 0:
         return pos  # the paper's text: no effect
     return rest_location(n)  # the paper's code: sent to the rest location
 
 
 @njit(cache=True, inline="always")
-def collision_destination(n, p):
+def collision_destination(n, k):
     """Where a collision sends the robot."""
-    if p[P_COLLISION_TO] == 0:
+    if k.collision_to == 0:
         return n + 2  # the paper's text: its home
     return rest_location(n)  # the paper's code: the rest location
 
 
 @njit(cache=True, inline="always")
-def human_dest_prob(target, dest, p):
+def human_dest_prob(target, dest, k):
     """P(human lands at cell dest | sent to cell target and did not fail).
 
     follow_prob at the target outright, the rest spread evenly over the cells
     from the target to lr_bias inclusive.
     """
-    bias = np.int64(p[P_LR_BIAS])
-    follow = p[P_HUMAN_FOLLOW]
+    bias = k.lr_bias
+    follow = k.human_follow
     low = min(target, bias)
     high = max(target, bias)
     if dest < low or dest > high:
@@ -181,11 +174,11 @@ def human_dest_prob(target, dest, p):
 
 
 @njit(cache=True, inline="always")
-def robot_dest_prob(target, dest, p):
+def robot_dest_prob(target, dest, k):
     """P(robot's tentative cell is dest | sent to cell target): a neighbour off the belt
     gives its share back to the target."""
-    n = belt_length(p)
-    accuracy = p[P_ROBOT_ACCURACY]
+    n = k.n
+    accuracy = k.robot_accuracy
     side = (1.0 - accuracy) / 2.0
     if dest == target:
         prob = accuracy
@@ -200,9 +193,9 @@ def robot_dest_prob(target, dest, p):
 
 
 @njit(cache=True, inline="always")
-def has_regime(p):
+def has_regime(k):
     """Whether the planner's model is the bursty process (the state's REGIME column)."""
-    return np.int64(p[P_ARRIVAL_STEPS]) == ARRIVAL_BURSTY
+    return k.arrival_steps == ARRIVAL_BURSTY
 
 
 @njit(cache=True, inline="always")
@@ -210,8 +203,14 @@ def planner_arrival_p(s, p):
     """P(a box arrives in the step taken from `s`) under the planner's model: p_arrival,
     the schedule's entry for step t = s[TIME_STEP] + 1 (its last entry past its end), or
     the bursty model's rate of the regime s[REGIME]."""
-    steps = np.int64(p[P_ARRIVAL_STEPS])
-    rate = p[P_ARRIVAL]
+    return planner_arrival_p_with(s, p, step_constants(p))
+
+
+@njit(cache=True, inline="always")
+def planner_arrival_p_with(s, p, k):
+    """`planner_arrival_p` with `p`'s constants `k` read beforehand."""
+    steps = k.arrival_steps
+    rate = k.p_arrival
     regime = s[REGIME]
     t = s[TIME_STEP]
     # Read before branching (see `can_fail`); with steps 0 the slot read is a fixed one.
@@ -244,12 +243,18 @@ def robot_tentative(s, robot_action, robot_dest, p):
     `robot_dest` matters only for a goto. A step's successor depends on the robot's
     action and landing cell only through this triple.
     """
-    n = belt_length(p)
+    return robot_tentative_with(s, robot_action, robot_dest, step_constants(p))
+
+
+@njit(cache=True, inline="always")
+def robot_tentative_with(s, robot_action, robot_dest, k):
+    """`robot_tentative` with the constants `k` of `p` read beforehand."""
+    n = k.n
     r_pos = s[ROBOT_POS]
     r_box = s[ROBOT_HAS_BOX]
     belt = s[BELT]
-    invalid_to = robot_invalid_destination(r_pos, n, p)
-    rest_to = rest_destination(r_pos, n, p)
+    invalid_to = robot_invalid_destination(r_pos, n, k)
+    rest_to = rest_destination(r_pos, n, k)
     r_new = r_pos
     r_picks = False
     r_puts = False
@@ -279,7 +284,18 @@ def apply_outcome(
     `human_dest` matters only for a human goto that did not fail, `robot_dest`
     only for a robot goto. `out` may be `s` itself: every field is read first.
     """
-    n = belt_length(p)
+    k = step_constants(p)
+    return apply_outcome_with(
+        s, out, robot_action, human_action, human_failed, human_dest, robot_dest, arrival, p, k
+    )
+
+
+@njit(cache=True, inline="always")
+def apply_outcome_with(
+    s, out, robot_action, human_action, human_failed, human_dest, robot_dest, arrival, p, k
+):
+    """`apply_outcome` with `p`'s constants `k` read beforehand."""
+    n = k.n
     drop = n
     rest_at = rest_location(n)
     pickup = n
@@ -301,10 +317,10 @@ def apply_outcome(
     t = s[TIME_STEP] + 1
     regime = s[REGIME]
     # Every read of s and p that a branch below needs comes first (see `can_fail`).
-    h_rest_to = rest_destination(h_pos, n, p)
-    collision_to = collision_destination(n, p)
+    h_rest_to = rest_destination(h_pos, n, k)
+    collision_to = collision_destination(n, k)
     # 2. (read here) The robot's tentative outcome, from s alone.
-    r_new, r_picks, r_puts = robot_tentative(s, robot_action, robot_dest, p)
+    r_new, r_picks, r_puts = robot_tentative_with(s, robot_action, robot_dest, k)
 
     events = 0
     taken = np.int64(0)  # bit mask of cells picked up this step
@@ -330,8 +346,8 @@ def apply_outcome(
         rest_took_effect = True
         h_pos = h_rest_to
     # Fatigue: the human model's step, from the state before it.
-    resting = is_resting(rest_took_effect, h_pos, n, p)
-    tired, active, fatigued = human_after(tired, active, fatigued, since_rest, resting, p)
+    resting = is_resting(rest_took_effect, h_pos, n, k)
+    tired, active, fatigued = human_after_with(tired, active, fatigued, since_rest, resting, p, k)
     if resting:
         events |= EV_HUMAN_RESTED
         since_rest = 0
@@ -383,13 +399,13 @@ def apply_outcome(
 
 
 @njit(cache=True, inline="always")
-def _pick_cell(u, target, p, is_human):
+def _pick_cell(u, target, k, is_human):
     """Inverse CDF over cells 0..n-1 of the human's or robot's landing distribution."""
-    n = belt_length(p)
+    n = k.n
     acc = 0.0
     last = target
     for cell in range(n):
-        prob = human_dest_prob(target, cell, p) if is_human else robot_dest_prob(target, cell, p)
+        prob = human_dest_prob(target, cell, k) if is_human else robot_dest_prob(target, cell, k)
         if prob > 0.0:
             last = cell
             acc += prob
@@ -427,22 +443,35 @@ def sample_outcome_step(
     regime's switch is drawn from the arrival's uniform too (`_switch_uniform`), so
     no model draws more uniforms than before.
     """
-    n = belt_length(p)
-    failed = u_fail < human_fail_prob(s, human_action, p)
-    bursty = has_regime(p)
-    p_box = planner_arrival_p(s, p)
+    k = step_constants(p)
+    return sample_outcome_step_with(
+        s, out, robot_action, human_action, p, k, u_fail, u_human, u_robot, u_arrival, arrival
+    )
+
+
+@njit(cache=True, inline="always")
+def sample_outcome_step_with(
+    s, out, robot_action, human_action, p, k, u_fail, u_human, u_robot, u_arrival, arrival
+):
+    """`sample_outcome_step` with `p`'s constants `k` read beforehand."""
+    n = k.n
+    failed = u_fail < human_fail_prob(s, human_action, p, k)
+    bursty = has_regime(k)
+    p_box = planner_arrival_p_with(s, p, k)
     p_switch = regime_switch_p(s, p)
     h_dest = 0
     if not failed and human_action < n:
-        h_dest = _pick_cell(u_human, human_action, p, True)
+        h_dest = _pick_cell(u_human, human_action, k, True)
     r_dest = 0
     if robot_action < n:
-        r_dest = _pick_cell(u_robot, robot_action, p, False)
+        r_dest = _pick_cell(u_robot, robot_action, k, False)
     drawn = arrival == ARRIVAL_RANDOM
     if drawn:
         arrival = 1 if u_arrival < p_box else 0
     # One apply_outcome for both models: each inlined copy costs reference counts too.
-    events = apply_outcome(s, out, robot_action, human_action, failed, h_dest, r_dest, arrival, p)
+    events = apply_outcome_with(
+        s, out, robot_action, human_action, failed, h_dest, r_dest, arrival, p, k
+    )
     switch_regime(out, bursty and _switch_uniform(u_arrival, p_box, drawn, arrival) < p_switch)
     return events
 
@@ -450,12 +479,19 @@ def sample_outcome_step(
 @njit(cache=True, inline="always")
 def sample_step(s, out, robot_action, human_action, p, rng, arrival):
     """One step drawing exactly four uniforms from the generator `rng`."""
+    k = step_constants(p)
+    return sample_step_with(s, out, robot_action, human_action, p, k, rng, arrival)
+
+
+@njit(cache=True, inline="always")
+def sample_step_with(s, out, robot_action, human_action, p, k, rng, arrival):
+    """`sample_step` with `p`'s constants `k` read beforehand."""
     u_fail = rng.random()
     u_human = rng.random()
     u_robot = rng.random()
     u_arrival = rng.random()
-    return sample_outcome_step(
-        s, out, robot_action, human_action, p, u_fail, u_human, u_robot, u_arrival, arrival
+    return sample_outcome_step_with(
+        s, out, robot_action, human_action, p, k, u_fail, u_human, u_robot, u_arrival, arrival
     )
 
 
@@ -487,8 +523,9 @@ def human_outcomes(s, human_action, p, out_failed, out_dest, out_probs):
     zero-probability outcomes are left out. The human's, the robot's and the arrival's
     outcomes are independent, so a step's probability is the product of the three.
     """
-    n = belt_length(p)
-    p_fail = human_fail_prob(s, human_action, p)
+    k = step_constants(p)
+    n = k.n
+    p_fail = human_fail_prob(s, human_action, p, k)
     count = 0
     if p_fail > 0.0:
         out_failed[0] = 1
@@ -497,7 +534,7 @@ def human_outcomes(s, human_action, p, out_failed, out_dest, out_probs):
         count = 1
     if human_action < n:
         for cell in range(n):
-            prob = (1.0 - p_fail) * human_dest_prob(human_action, cell, p)
+            prob = (1.0 - p_fail) * human_dest_prob(human_action, cell, k)
             if prob > 0.0:
                 out_failed[count] = 0
                 out_dest[count] = cell
@@ -516,14 +553,15 @@ def robot_outcomes(robot_action, p, out_dest, out_probs):
     """The robot's tentative outcomes of `robot_action`: (cell, probability) rows in cell
     order, zero-probability ones left out; arrays of length at least n; returns the count.
     `out_dest` matters only for a goto; every other action has one outcome."""
-    n = belt_length(p)
+    k = step_constants(p)
+    n = k.n
     if robot_action >= n:
         out_dest[0] = 0
         out_probs[0] = 1.0
         return 1
     count = 0
     for cell in range(n):
-        prob = robot_dest_prob(robot_action, cell, p)
+        prob = robot_dest_prob(robot_action, cell, k)
         if prob > 0.0:
             out_dest[count] = cell
             out_probs[count] = prob
@@ -545,7 +583,7 @@ def arrival_prob(s, arrived, arrival, p):
 def regime_prob(s, switched, p):
     """P(the regime switches (1) or not (0)) after the step from `s`: 1 for "not" when
     the planner's model has no regime."""
-    if not has_regime(p):
+    if not has_regime(step_constants(p)):
         return 1.0 if switched == 0 else 0.0
     p_switch = regime_switch_p(s, p)
     return p_switch if switched == 1 else 1.0 - p_switch
@@ -573,7 +611,8 @@ def enumerate_outcomes(
 ):
     """`enumerate_transitions`, its equal successors merged only if `merge`: an
     expectation needs no merging, and merging costs a comparison of every pair."""
-    n = belt_length(p)
+    k = step_constants(p)
+    n = k.n
     h_failed = np.empty(n + 1, dtype=np.int64)
     h_dest = np.empty(n + 1, dtype=np.int64)
     h_prob = np.empty(n + 1, dtype=np.float64)
@@ -594,7 +633,7 @@ def enumerate_outcomes(
                     if p_r <= 0.0:
                         continue
                     prob = h_prob[i] * r_prob[j] * p_a * p_r
-                    ev = apply_outcome(
+                    ev = apply_outcome_with(
                         s,
                         scratch,
                         robot_action,
@@ -604,12 +643,13 @@ def enumerate_outcomes(
                         r_dest[j],
                         arrived,
                         p,
+                        k,
                     )
                     switch_regime(scratch, switched == 1)
                     slot = count
-                    for k in range(count if merge else 0):
-                        if row_equals(out_states, k, scratch):
-                            slot = k
+                    for m in range(count if merge else 0):
+                        if row_equals(out_states, m, scratch):
+                            slot = m
                             break
                     if slot == count:
                         out_states[count, :] = scratch

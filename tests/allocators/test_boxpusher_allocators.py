@@ -17,7 +17,9 @@ from hypothesis import strategies as st
 from taskstream.allocators import make_allocator
 from taskstream.allocators.mcts import MctsAllocator, listed_order, search
 from taskstream.allocators.mcts.tree import N_DEPTH
+from taskstream.allocators.rules.choice import read_rule
 from taskstream.conveyor import ConveyorConfig, ConveyorModel, ConveyorState, HumanState, RobotState
+from taskstream.conveyor.constants import step_constants
 from tests import reference
 
 N = 5
@@ -218,10 +220,9 @@ def test_legal_only_switched_off_pulls_illegal_arms(model):
 def _rollout_actions(model, allocator, s, draws=400):
     row = model.encode(s)
     rng = np.random.default_rng(0)
-    return [
-        search.rollout_action(row, model.params, K, allocator.opts, allocator.rule, rng)
-        for _ in range(draws)
-    ]
+    k = step_constants(model.params)
+    o, r = search.read_settings(allocator.opts), read_rule(allocator.rule)
+    return [search.rollout_action(row, model.params, k, K, o, r, rng) for _ in range(draws)]
 
 
 def test_legal_only_random_rollouts_hold_no_illegal_pickup_or_putdown(model, mid_states):

@@ -9,18 +9,25 @@ The search's settings travel as one float64 vector (`O_*` slots), so that the
 authors' variant (docs/scenario.md) is a set of values, not a second search: legal
 actions only, a one-level tree (max_depth 1), undiscounted values without the root
 step's reward, UCB1 with a floor for unpulled arms, the decision by mean.
+
+The loop reads the settings (`Settings`) and the scenario's constants
+(`constants.StepConstants`) once, before its first iteration, and hands both down as
+tuples of scalars: read from their arrays at every step they cost loads and
+reference counts (docs/performance.md).
 """
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
 
 from ...conveyor.config import P_N
-from ...conveyor.kernel import ARRIVAL_RANDOM, draw_below, sample_step, step_reward
+from ...conveyor.constants import step_constants
+from ...conveyor.kernel import ARRIVAL_RANDOM, draw_below, sample_step_with, step_reward
 from ...conveyor.layout import STATE_SIZE, row_equals
 from ...conveyor.masks import HUMAN, ROBOT, is_legal, legal_count, nth_legal
-from ..rules.choice import resolve_random_cell, rule_choice
+from ..rules.choice import read_rule, resolve_random_cell, rule_choice_with
 from .tree import (
     C_EDGES,
     C_NODES,
@@ -59,6 +66,42 @@ O_UNPULLED_FLOOR = 9  # > 0: UCB1 over every arm, an unpulled one counting this 
 O_DECISION = 10  # DECIDE_VISITS or DECIDE_MEAN
 N_OPTS = 11
 
+#: The settings vector read into scalars (`read_settings`), the flags as booleans.
+Settings = namedtuple(
+    "Settings",
+    (
+        "exploration",
+        "max_depth",
+        "discount",
+        "heuristic",
+        "rollout_depth",
+        "rollout_first",
+        "widening",
+        "legal_only",
+        "root_reward",
+        "unpulled_floor",
+        "by_mean",
+    ),
+)
+
+
+@njit(cache=True, inline="always")
+def read_settings(opts):
+    """The `Settings` of the vector `opts` [N_OPTS]."""
+    return Settings(
+        opts[O_EXPLORATION],
+        np.int64(opts[O_MAX_DEPTH]),
+        opts[O_DISCOUNT],
+        opts[O_ROLLOUT] == ROLLOUT_HEURISTIC,
+        np.int64(opts[O_ROLLOUT_DEPTH]),
+        opts[O_ROLLOUT_FIRST] == 1,
+        opts[O_WIDENING],
+        opts[O_LEGAL_ONLY] == 1,
+        opts[O_ROOT_REWARD] != 0,
+        opts[O_UNPULLED_FLOOR],
+        opts[O_DECISION] == DECIDE_MEAN,
+    )
+
 
 @njit(cache=True, inline="always")
 def _joint_is_legal(s, action, n_actions, p):
@@ -66,15 +109,13 @@ def _joint_is_legal(s, action, n_actions, p):
 
 
 @njit(cache=True, inline="always")
-def rollout_action(s, p, n_actions, opts, rule, rng):
-    """The joint action a rollout takes in state `s`."""
-    # The settings are read before the first branch (see kernel.can_fail).
-    heuristic = opts[O_ROLLOUT] == ROLLOUT_HEURISTIC
-    legal_only = opts[O_LEGAL_ONLY] == 1
-    if heuristic:
-        robot, human = rule_choice(s, p, rule)
+def rollout_action(s, p, k, n_actions, o, r, rng):
+    """The joint action a rollout takes in state `s` (`k`: `p`'s constants, `o`: the
+    `Settings`, `r`: the rollout policy's `Rule`)."""
+    if o.heuristic:
+        robot, human = rule_choice_with(s, k, r)
         return resolve_random_cell(robot, n_actions - 4, rng), human
-    if legal_only:
+    if o.legal_only:
         robot = nth_legal(s, ROBOT, draw_below(rng, legal_count(s, ROBOT, p)), p)
         human = nth_legal(s, HUMAN, draw_below(rng, legal_count(s, HUMAN, p)), p)
         return robot, human
@@ -82,14 +123,14 @@ def rollout_action(s, p, n_actions, opts, rule, rng):
 
 
 @njit(cache=True, inline="always")
-def rollout_value(s, p, n_actions, opts, rule, rng):
+def rollout_value(s, p, k, n_actions, o, r, rng):
     """Discounted return of the rollout policy's steps from `s` (s is overwritten)."""
     total = 0.0
     weight = 1.0
-    discount = opts[O_DISCOUNT]
-    for _ in range(np.int64(opts[O_ROLLOUT_DEPTH])):
-        robot, human = rollout_action(s, p, n_actions, opts, rule, rng)
-        sample_step(s, s, robot, human, p, rng, ARRIVAL_RANDOM)
+    discount = o.discount
+    for _ in range(o.rollout_depth):
+        robot, human = rollout_action(s, p, k, n_actions, o, r, rng)
+        sample_step_with(s, s, robot, human, p, k, rng, ARRIVAL_RANDOM)
         total += weight * step_reward(s, p)
         weight *= discount
     return total
@@ -126,16 +167,15 @@ def _new_edge(nodes, edges, edge_value, counts, node, action):
 
 
 @njit(cache=True, inline="always")
-def _arm_count(state, p, n_joint, opts):
+def _arm_count(state, p, n_joint, o):
     """How many arms a node in `state` has: every joint action, or the legal ones."""
-    legal_only = opts[O_LEGAL_ONLY] == 1
-    if legal_only:
+    if o.legal_only:
         return legal_count(state, ROBOT, p) * legal_count(state, HUMAN, p)
     return n_joint
 
 
 @njit(cache=True, inline="always")
-def _peek_untried(nodes, node, state, order, p, n_actions, opts):
+def _peek_untried(nodes, node, state, order, p, n_actions, o):
     """(the next untried arm in the node's order, the cursor after it), or (NONE, cursor).
 
     The order is the permutation `order` from the node's offset, skipping the arm
@@ -144,7 +184,7 @@ def _peek_untried(nodes, node, state, order, p, n_actions, opts):
     n_joint = n_actions * n_actions
     offset = nodes[node, N_ORDER_OFFSET]
     cursor = nodes[node, N_CURSOR]
-    legal_only = opts[O_LEGAL_ONLY] == 1
+    legal_only = o.legal_only
     while cursor < n_joint:
         action = order[(offset + cursor) % n_joint]
         cursor += 1
@@ -157,20 +197,20 @@ def _peek_untried(nodes, node, state, order, p, n_actions, opts):
 
 
 @njit(cache=True, inline="always")
-def _next_untried(nodes, node, state, order, p, n_actions, opts, rule, rng):
+def _next_untried(nodes, node, state, order, p, k, n_actions, o, r, rng):
     """The joint action a node expands next.
 
     With O_ROLLOUT_FIRST, a node's first expansion is the rollout policy's own
     action, so a fresh node is first valued by following that policy from it;
     then the node's order (`_peek_untried`).
     """
-    first = opts[O_ROLLOUT_FIRST] == 1 and nodes[node, N_TRIED] == 0
+    first = o.rollout_first and nodes[node, N_TRIED] == 0
     if first:
-        robot, human = rollout_action(state, p, n_actions, opts, rule, rng)
+        robot, human = rollout_action(state, p, k, n_actions, o, r, rng)
         action = robot * n_actions + human
         nodes[node, N_FIRST_ACTION] = action
         return action
-    action, cursor = _peek_untried(nodes, node, state, order, p, n_actions, opts)
+    action, cursor = _peek_untried(nodes, node, state, order, p, n_actions, o)
     nodes[node, N_CURSOR] = cursor
     return action
 
@@ -201,19 +241,19 @@ def _ucb_edge(nodes, edges, edge_value, node, exploration, log_n):
 
 
 @njit(cache=True, inline="always")
-def _expands(nodes, edges, edge_value, node, state, order, p, n_actions, opts):
+def _expands(nodes, edges, edge_value, node, state, order, p, n_actions, o):
     """Whether the node tries a new arm now (else UCB1 picks among its edges).
 
     Plain UCB1 tries every arm first (or, widened, as many as its visits allow).
     With an unpulled floor (the authors' rule), every arm competes at once: an
     unpulled one scores c * sqrt(ln(N + 1) / floor), N + 1 counting from 1.
     """
-    n_arms = _arm_count(state, p, n_actions * n_actions, opts)
+    n_arms = _arm_count(state, p, n_actions * n_actions, o)
     tried = nodes[node, N_TRIED]
     visits = nodes[node, N_VISITS]
-    floor = opts[O_UNPULLED_FLOOR]
-    widening = opts[O_WIDENING]
-    exploration = opts[O_EXPLORATION]
+    floor = o.unpulled_floor
+    widening = o.widening
+    exploration = o.exploration
     if tried >= n_arms:
         return False
     if floor <= 0.0:
@@ -261,37 +301,36 @@ def run_iterations(nodes, states, edges, edge_value, counts, order, p, iteration
     """
     n_actions = np.int64(p[P_N]) + 4
     n_joint = n_actions * n_actions
-    max_depth = np.int64(opts[O_MAX_DEPTH])
-    discount = opts[O_DISCOUNT]
-    exploration = opts[O_EXPLORATION]
-    floored = opts[O_UNPULLED_FLOOR] > 0.0
-    root_reward = opts[O_ROOT_REWARD] != 0
-    path_nodes = np.empty(max_depth + 2, dtype=np.int64)
-    path_edges = np.empty(max_depth + 2, dtype=np.int64)
-    path_rewards = np.empty(max_depth + 2, dtype=np.float64)
+    k = step_constants(p)
+    o = read_settings(opts)
+    r = read_rule(rule)
+    floored = o.unpulled_floor > 0.0
+    path_nodes = np.empty(o.max_depth + 2, dtype=np.int64)
+    path_edges = np.empty(o.max_depth + 2, dtype=np.int64)
+    path_rewards = np.empty(o.max_depth + 2, dtype=np.float64)
     cur = np.empty(STATE_SIZE, dtype=np.int64)
     for _ in range(iterations):
         node = ROOT
         length = 0
         cur[:] = states[ROOT]
-        leaf_value = 0.0
+        # Selection and expansion, down to a node at max_depth or a new one: the leaf.
         while True:
             path_nodes[length] = node
-            if nodes[node, N_DEPTH] >= max_depth:
-                leaf_value = rollout_value(cur, p, n_actions, opts, rule, rng)
+            if nodes[node, N_DEPTH] >= o.max_depth:
                 break
-            expanding = _expands(nodes, edges, edge_value, node, cur, order, p, n_actions, opts)
+            expanding = _expands(nodes, edges, edge_value, node, cur, order, p, n_actions, o)
             if expanding:
-                action = _next_untried(nodes, node, cur, order, p, n_actions, opts, rule, rng)
+                action = _next_untried(nodes, node, cur, order, p, k, n_actions, o, r, rng)
                 e = _new_edge(nodes, edges, edge_value, counts, node, action)
             else:
                 log_n = math.log(nodes[node, N_VISITS] + (1 if floored else 0))
-                e, _ = _ucb_edge(nodes, edges, edge_value, node, exploration, log_n)
+                e, _ = _ucb_edge(nodes, edges, edge_value, node, o.exploration, log_n)
                 action = edges[e, E_ACTION]
-            sample_step(cur, cur, action // n_actions, action % n_actions, p, rng, ARRIVAL_RANDOM)
+            robot, human = action // n_actions, action % n_actions
+            sample_step_with(cur, cur, robot, human, p, k, rng, ARRIVAL_RANDOM)
             path_edges[length] = e
             path_rewards[length] = step_reward(cur, p)
-            if length == 0 and not root_reward:
+            if length == 0 and not o.root_reward:
                 path_rewards[length] = 0.0
             length += 1
             child = NONE if expanding else _find_child(edges, nodes, states, e, cur)
@@ -300,18 +339,18 @@ def run_iterations(nodes, states, edges, edge_value, counts, order, p, iteration
                 child = _new_node(nodes, states, counts, cur, nodes[node, N_DEPTH] + 1, offset)
                 _attach_child(edges, nodes, e, child)
                 path_nodes[length] = child
-                leaf_value = rollout_value(cur, p, n_actions, opts, rule, rng)
                 break
             node = child
+        leaf_value = rollout_value(cur, p, k, n_actions, o, r, rng)
         # Backup: the leaf, then every edge and node on the path, from the bottom up.
         nodes[path_nodes[length], N_VISITS] += 1
         value = leaf_value
-        for k in range(length - 1, -1, -1):
-            value = path_rewards[k] + discount * value
-            e = path_edges[k]
+        for i in range(length - 1, -1, -1):
+            value = path_rewards[i] + o.discount * value
+            e = path_edges[i]
             edges[e, E_VISITS] += 1
             edge_value[e] += value
-            nodes[path_nodes[k], N_VISITS] += 1
+            nodes[path_nodes[i], N_VISITS] += 1
 
 
 @njit(cache=True)
@@ -322,10 +361,11 @@ def best_root_action(nodes, states, edges, edge_value, order, p, opts):
     (the authors'): the highest mean, ties to the arm tried first, an untried arm
     counting 0 (the first of them in the root's order).
     """
+    o = read_settings(opts)
     best = NONE
     best_visits = -1
     best_mean = -np.inf
-    by_mean = opts[O_DECISION] == DECIDE_MEAN
+    by_mean = o.by_mean
     e = nodes[ROOT, N_FIRST_EDGE]
     while e != NONE:
         visits = edges[e, E_VISITS]
@@ -342,9 +382,9 @@ def best_root_action(nodes, states, edges, edge_value, order, p, opts):
     if (
         by_mean
         and best_mean < 0.0
-        and nodes[ROOT, N_TRIED] < _arm_count(root, p, n_actions * n_actions, opts)
+        and nodes[ROOT, N_TRIED] < _arm_count(root, p, n_actions * n_actions, o)
     ):
-        action, _ = _peek_untried(nodes, ROOT, root, order, p, n_actions, opts)
+        action, _ = _peek_untried(nodes, ROOT, root, order, p, n_actions, o)
         if action != NONE:
             return action
     return edges[best, E_ACTION]

@@ -12,12 +12,13 @@ MCTS rollouts, the Python allocators and dynamic programming all call this funct
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 from numba import njit
 
-from ...conveyor.config import P_LR_BIAS, P_N, P_REST_LOCATION
+from ...conveyor.constants import step_constants
 from ...conveyor.kernel import can_pickup, can_putdown, draw_below
 from ...conveyor.layout import (
     BELT,
@@ -49,6 +50,23 @@ R_LAST_REST = 6  # the human rests only before this time step (inf: always)
 R_ROBOT_TARGET = 7  # index in ROBOT_TARGETS
 R_ROBOT_YIELDS = 8  # 1: the robot keeps off the drop-off while the human ends its step there
 RULE_SIZE = 9
+
+#: A rule vector read into scalars (`read_rule`), for a loop that applies one rule at
+#: every step (the tree search's rollouts): the codes as int64, the thresholds as floats.
+Rule = namedtuple(
+    "Rule",
+    (
+        "target",
+        "entry_box",
+        "robot_seeks_box",
+        "robot_fallback",
+        "rest_threshold",
+        "rest_when_idle",
+        "last_rest",
+        "robot_target",
+        "robot_yields",
+    ),
+)
 
 
 @dataclass(frozen=True)
@@ -186,11 +204,27 @@ def _chores(pos, has_box, belt, n):
 
 
 @njit(cache=True, inline="always")
-def _candidates(belt, n, rule):
+def read_rule(rule):
+    """The `Rule` of the vector `rule` [RULE_SIZE]."""
+    return Rule(
+        np.int64(rule[R_TARGET]),
+        np.int64(rule[R_ENTRY_BOX]),
+        np.int64(rule[R_ROBOT_SEEKS_BOX]),
+        np.int64(rule[R_ROBOT_FALLBACK]),
+        rule[R_REST_THRESHOLD],
+        np.int64(rule[R_REST_WHEN_IDLE]),
+        rule[R_LAST_REST],
+        np.int64(rule[R_ROBOT_TARGET]),
+        np.int64(rule[R_ROBOT_YIELDS]),
+    )
+
+
+@njit(cache=True, inline="always")
+def _candidates(belt, n, r):
     """Bit mask of the target cells: a box there now ('current_cell'), or next step (a box
     at cell + 1), plus cell n-1 when the rule assumes a box beyond the entry."""
-    next_step = rule[R_TARGET] != 0
-    entry_box = rule[R_ENTRY_BOX] == 1
+    next_step = r.target != 0
+    entry_box = r.entry_box == 1
     cells = belt >> 1 if next_step else belt
     if entry_box:
         cells |= np.int64(1) << (n - 1)
@@ -208,25 +242,32 @@ def rule_choice(s, p, rule):
     the human ends at, if it yields); else the lowest candidate cell the human is not
     sent to (or the one farthest from lr_bias), if it seeks boxes; else its fallback.
     """
-    # Every slot of s, p and rule is read before the first branch: an inlined function
-    # that reads an array after a branch leaves reference-count updates in the caller's
-    # loop (docs/performance.md).
-    n = np.int64(p[P_N])
-    bias = np.int64(p[P_LR_BIAS])
-    rest_stays = p[P_REST_LOCATION] == 0
+    return rule_choice_with(s, step_constants(p), read_rule(rule))
+
+
+@njit(cache=True, inline="always")
+def rule_choice_with(s, k, r):
+    """`rule_choice` with `p`'s constants `k` (`constants.step_constants`) and the rule
+    `r` (`read_rule`) read beforehand."""
+    # Every slot of s is read before the first branch: an inlined function that reads an
+    # array after a branch leaves reference-count updates in the caller's loop
+    # (docs/performance.md).
+    n = k.n
+    bias = k.lr_bias
+    rest_stays = k.rest_location == 0
     belt = s[BELT]
     h_pos, h_box = s[HUMAN_POS], s[HUMAN_HAS_BOX]
     r_pos, r_box = s[ROBOT_POS], s[ROBOT_HAS_BOX]
     tired = get_tiredness(s)
-    may_rest = s[TIME_STEP] < rule[R_LAST_REST]
-    rests = may_rest and tired >= rule[R_REST_THRESHOLD]
-    nearest_bias = rule[R_TARGET] == 1
-    rest_when_idle = rule[R_REST_WHEN_IDLE] == 1
-    robot_yields = rule[R_ROBOT_YIELDS] == 1
-    seeks_box = rule[R_ROBOT_SEEKS_BOX] == 1
-    lowest_box = rule[R_ROBOT_TARGET] == 0
-    lowest_free = rule[R_ROBOT_FALLBACK] == 1
-    cells = _candidates(belt, n, rule)
+    may_rest = s[TIME_STEP] < r.last_rest
+    rests = may_rest and tired >= r.rest_threshold
+    nearest_bias = r.target == 1
+    rest_when_idle = r.rest_when_idle == 1
+    robot_yields = r.robot_yields == 1
+    seeks_box = r.robot_seeks_box == 1
+    lowest_box = r.robot_target == 0
+    lowest_free = r.robot_fallback == 1
+    cells = _candidates(belt, n, r)
     if rests:
         human = n + 3
     else:

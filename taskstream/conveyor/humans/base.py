@@ -15,7 +15,9 @@ name a table gives as `model` (`human = { model = "three_compartment", ... }`), 
 - `describe()`: a short name for tables and logs.
 
 Its compiled functions, in its own module, are `after` (the fatigue step) and
-`fail_chance` (the probability that an action fails); `engine` dispatches on CODE.
+`fail_chance` (the probability that an action fails); `engine` dispatches on CODE. Both
+take `p`, where the model finds its block, and `k`, the scenario's fields read from `p`
+beforehand (`constants.StepConstants`: max_tiredness, failure_divisor and the like).
 """
 
 from __future__ import annotations

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 from numba import njit
 
-from ..slots import P_FAILURE_DIVISOR, P_MAX_TIREDNESS
 from .base import HUMANS, check_number, parameter
 
 CODE = 2
@@ -53,12 +52,12 @@ class LinearHuman:
 
 
 @njit(cache=True, inline="always")
-def after(tired, active, fatigued, since_rest_before, resting, p):
+def after(tired, active, fatigued, since_rest_before, resting, p, k):
     if resting:
         return max(0.0, tired - parameter(p, _RECOVERY)), active, fatigued
-    return min(p[P_MAX_TIREDNESS], tired + parameter(p, _RATE)), active, fatigued
+    return min(k.max_tiredness, tired + parameter(p, _RATE)), active, fatigued
 
 
 @njit(cache=True, inline="always")
-def fail_chance(tired, active, fatigued, p):
-    return tired / p[P_FAILURE_DIVISOR]
+def fail_chance(tired, active, fatigued, p, k):
+    return tired / k.failure_divisor

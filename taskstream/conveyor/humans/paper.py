@@ -21,10 +21,8 @@ from dataclasses import dataclass
 from numba import njit
 
 from ..slots import (
-    P_FAILURE_DIVISOR,
     P_FATIGUE_RATE,
     P_MAX_TIREDNESS,
-    P_REST_RECOVERY,
     P_TIREDNESS_COUNT,
     P_TIREDNESS_VALUES,
 )
@@ -84,17 +82,18 @@ def _tiredness(since_rest_before, counts_after, real_values, most, rate):
 
 
 @njit(cache=True, inline="always")
-def after(tired, active, fatigued, since_rest_before, resting, p):
-    """(tiredness, active, fatigued) after a step; the fractions are not this model's."""
-    # p is read before the first branch (see kernel.can_fail).
-    recovery = p[P_REST_RECOVERY]
-    counts_after, real_values, most, rate = _tiredness_rules(p)
+def after(tired, active, fatigued, since_rest_before, resting, p, k):
+    """(tiredness, active, fatigued) after a step; the fractions are not this model's.
+    Its parameters are all scenario fields, read from the step's constants `k`."""
     if resting:
-        return max(0.0, tired - recovery), active, fatigued
+        return max(0.0, tired - k.rest_recovery), active, fatigued
+    counts_after = k.tiredness_count == 0
+    real_values = k.tiredness_values == 0
+    most, rate = k.max_tiredness, k.fatigue_rate
     return _tiredness(since_rest_before, counts_after, real_values, most, rate), active, fatigued
 
 
 @njit(cache=True, inline="always")
-def fail_chance(tired, active, fatigued, p):
+def fail_chance(tired, active, fatigued, p, k):
     """P(an action that can fail does): tiredness / failure_divisor."""
-    return tired / p[P_FAILURE_DIVISOR]
+    return tired / k.failure_divisor

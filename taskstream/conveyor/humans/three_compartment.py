@@ -33,7 +33,6 @@ from dataclasses import dataclass
 
 from numba import njit
 
-from ..slots import P_FAILURE_DIVISOR, P_MAX_TIREDNESS
 from .base import HUMANS, check_number, parameter
 
 CODE = 1
@@ -122,7 +121,7 @@ class ThreeCompartmentHuman:
 
 
 @njit(cache=True, inline="always")
-def after(tired, active, fatigued, since_rest_before, resting, p):
+def after(tired, active, fatigued, since_rest_before, resting, p, k):
     """(tiredness, active, fatigued) after one step: `resting` at TL = 0 with r R, else
     working at TL = work_load with R; forward Euler in the block's sub-steps."""
     f = parameter(p, _F)
@@ -141,10 +140,10 @@ def after(tired, active, fatigued, since_rest_before, resting, p):
         d_mf = f * ma - rec * mf
         ma += dt * d_ma
         mf += dt * d_mf
-    return p[P_MAX_TIREDNESS] * mf, ma, mf
+    return k.max_tiredness * mf, ma, mf
 
 
 @njit(cache=True, inline="always")
-def fail_chance(tired, active, fatigued, p):
+def fail_chance(tired, active, fatigued, p, k):
     """max_tiredness * MF / failure_divisor (tiredness is max_tiredness * MF)."""
-    return tired / p[P_FAILURE_DIVISOR]
+    return tired / k.failure_divisor
