@@ -12,13 +12,14 @@ MCTS rollouts, the Python allocators and dynamic programming all call this funct
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 from numba import njit
 
-from ...conveyor.config import P_LR_BIAS, P_N, P_REST_LOCATION
-from ...conveyor.kernel import can_pickup, can_putdown
+from ...conveyor.constants import step_constants
+from ...conveyor.kernel import can_pickup, can_putdown, draw_below
 from ...conveyor.layout import (
     BELT,
     HUMAN_HAS_BOX,
@@ -49,6 +50,23 @@ R_LAST_REST = 6  # the human rests only before this time step (inf: always)
 R_ROBOT_TARGET = 7  # index in ROBOT_TARGETS
 R_ROBOT_YIELDS = 8  # 1: the robot keeps off the drop-off while the human ends its step there
 RULE_SIZE = 9
+
+#: A rule vector read into scalars (`read_rule`), for a loop that applies one rule at
+#: every step (the tree search's rollouts): the codes as int64, the thresholds as floats.
+Rule = namedtuple(
+    "Rule",
+    (
+        "target",
+        "entry_box",
+        "robot_seeks_box",
+        "robot_fallback",
+        "rest_threshold",
+        "rest_when_idle",
+        "last_rest",
+        "robot_target",
+        "robot_yields",
+    ),
+)
 
 
 @dataclass(frozen=True)
@@ -186,11 +204,29 @@ def _chores(pos, has_box, belt, n):
 
 
 @njit(cache=True, inline="always")
-def _candidates(belt, n, rule):
+def read_rule(rule):
+    """The `Rule` of the vector `rule` [RULE_SIZE]."""
+    return Rule(
+        np.int64(rule[R_TARGET]),
+        np.int64(rule[R_ENTRY_BOX]),
+        np.int64(rule[R_ROBOT_SEEKS_BOX]),
+        np.int64(rule[R_ROBOT_FALLBACK]),
+        rule[R_REST_THRESHOLD],
+        np.int64(rule[R_REST_WHEN_IDLE]),
+        rule[R_LAST_REST],
+        np.int64(rule[R_ROBOT_TARGET]),
+        np.int64(rule[R_ROBOT_YIELDS]),
+    )
+
+
+@njit(cache=True, inline="always")
+def _candidates(belt, n, r):
     """Bit mask of the target cells: a box there now ('current_cell'), or next step (a box
     at cell + 1), plus cell n-1 when the rule assumes a box beyond the entry."""
-    cells = belt if rule[R_TARGET] == 0 else belt >> 1
-    if rule[R_ENTRY_BOX] == 1:
+    next_step = r.target != 0
+    entry_box = r.entry_box == 1
+    cells = belt >> 1 if next_step else belt
+    if entry_box:
         cells |= np.int64(1) << (n - 1)
     return cells
 
@@ -206,19 +242,39 @@ def rule_choice(s, p, rule):
     the human ends at, if it yields); else the lowest candidate cell the human is not
     sent to (or the one farthest from lr_bias), if it seeks boxes; else its fallback.
     """
-    n = np.int64(p[P_N])
+    return rule_choice_with(s, step_constants(p), read_rule(rule))
+
+
+@njit(cache=True, inline="always")
+def rule_choice_with(s, k, r):
+    """`rule_choice` with `p`'s constants `k` (`constants.step_constants`) and the rule
+    `r` (`read_rule`) read beforehand."""
+    # Every slot of s is read before the first branch: an inlined function that reads an
+    # array after a branch leaves reference-count updates in the caller's loop
+    # (docs/performance.md).
+    n = k.n
+    bias = k.lr_bias
+    rest_stays = k.rest_location == 0
     belt = s[BELT]
-    cells = _candidates(belt, n, rule)
+    h_pos, h_box = s[HUMAN_POS], s[HUMAN_HAS_BOX]
+    r_pos, r_box = s[ROBOT_POS], s[ROBOT_HAS_BOX]
     tired = get_tiredness(s)
-    may_rest = s[TIME_STEP] < rule[R_LAST_REST]
-    bias = np.int64(p[P_LR_BIAS])
-    if may_rest and tired >= rule[R_REST_THRESHOLD]:
+    may_rest = s[TIME_STEP] < r.last_rest
+    rests = may_rest and tired >= r.rest_threshold
+    nearest_bias = r.target == 1
+    rest_when_idle = r.rest_when_idle == 1
+    robot_yields = r.robot_yields == 1
+    seeks_box = r.robot_seeks_box == 1
+    lowest_box = r.robot_target == 0
+    lowest_free = r.robot_fallback == 1
+    cells = _candidates(belt, n, r)
+    if rests:
         human = n + 3
     else:
-        human = _chores(s[HUMAN_POS], s[HUMAN_HAS_BOX], belt, n)
+        human = _chores(h_pos, h_box, belt, n)
         if human < 0:
             human = n - 1
-            if rule[R_TARGET] == 1:
+            if nearest_bias:
                 best = n + 1  # a distance larger than any real one
                 for cell in range(n):
                     if (cells >> cell) & 1 == 1:
@@ -228,33 +284,31 @@ def rule_choice(s, p, rule):
                             human = cell
             elif cells != 0:
                 human = _lowest_bit(cells)
-            if cells == 0 and rule[R_REST_WHEN_IDLE] == 1 and may_rest and tired > 0.0:
+            if cells == 0 and rest_when_idle and may_rest and tired > 0.0:
                 human = n + 3
     target = human if human < n else NO_TARGET
-    robot = _chores(s[ROBOT_POS], s[ROBOT_HAS_BOX], belt, n)
-    yields = rule[R_ROBOT_YIELDS] == 1 and (robot == n + 1 or robot == n + 2)
-    if yields and _human_ends_at_drop(s[HUMAN_POS], human, n, p):
+    robot = _chores(r_pos, r_box, belt, n)
+    yields = robot_yields and (robot == n + 1 or robot == n + 2)
+    if yields and _human_ends_at_drop(h_pos, human, n, rest_stays):
         robot = n + 3
     if robot < 0:
         robot = RANDOM_CELL
-        if rule[R_ROBOT_SEEKS_BOX] == 1:
+        if seeks_box:
             free = cells if target < 0 else cells & ~(np.int64(1) << target)
             if free != 0:
-                if rule[R_ROBOT_TARGET] == 0:
-                    robot = _lowest_bit(free)
-                else:
-                    robot = _farthest_bit(free, bias, n)
-        if robot == RANDOM_CELL and rule[R_ROBOT_FALLBACK] == 1:
+                robot = _lowest_bit(free) if lowest_box else _farthest_bit(free, bias, n)
+        if robot == RANDOM_CELL and lowest_free:
             robot = 1 if target == 0 and n > 1 else 0
     return robot, human
 
 
 @njit(cache=True, inline="always")
-def _human_ends_at_drop(pos, human, n, p):
-    """Whether the human's action, if it does not fail, leaves it at the drop-off."""
+def _human_ends_at_drop(pos, human, n, rest_stays):
+    """Whether the human's action, if it does not fail, leaves it at the drop-off
+    (`rest_stays`: a rest keeps the agent where it is)."""
     if human == n + 1:
         return True
-    stays = human == n or human == n + 2 or (human == n + 3 and p[P_REST_LOCATION] == 0)
+    stays = human == n or human == n + 2 or (human == n + 3 and rest_stays)
     return pos == n and stays
 
 
@@ -297,5 +351,5 @@ def greedy_choice(s, p):
 @njit(cache=True, inline="always")
 def resolve_random_cell(robot, n, rng):
     if robot == RANDOM_CELL:
-        return rng.integers(0, n)
+        return draw_below(rng, n)
     return robot

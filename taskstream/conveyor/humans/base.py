@@ -15,7 +15,9 @@ name a table gives as `model` (`human = { model = "three_compartment", ... }`), 
 - `describe()`: a short name for tables and logs.
 
 Its compiled functions, in its own module, are `after` (the fatigue step) and
-`fail_chance` (the probability that an action fails); `engine` dispatches on CODE.
+`fail_chance` (the probability that an action fails); `engine` dispatches on CODE. Both
+take `p`, where the model finds its block, and `k`, the scenario's fields read from `p`
+beforehand (`constants.StepConstants`: max_tiredness, failure_divisor and the like).
 """
 
 from __future__ import annotations
@@ -46,9 +48,11 @@ def human_block(p):
 @njit(cache=True, inline="always")
 def model_code(p):
     start = human_block(p)
-    if start >= p.shape[0]:
+    size = p.shape[0]
+    code = p[min(start, size - 1)]  # read before the branch (see kernel.can_fail)
+    if start >= size:
         return PAPER_CODE
-    return np.int64(p[start])
+    return np.int64(code)
 
 
 @njit(cache=True, inline="always")
