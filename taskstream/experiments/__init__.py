@@ -18,7 +18,7 @@ from .stats import (
     two_sample_test,
     welch_interval,
 )
-from .store import ResultsMismatchError, ResultStore, export_csv, export_parquet
+from .store import ResultsMismatchError, ResultStore, StoreError, export_csv, export_parquet
 
 __all__ = [
     "AllocatorSpec",
@@ -31,6 +31,7 @@ __all__ = [
     "ResultStore",
     "ResultsMismatchError",
     "ScenarioSpec",
+    "StoreError",
     "TrialTask",
     "TwoSampleTest",
     "compare_rankings",
