@@ -22,6 +22,7 @@ import platform
 import threading
 import time
 from collections.abc import Iterator
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,7 +32,7 @@ from ..episode import population_stream, run_episode
 from ..hidden import TraitPrior
 from .seeds import trial_seed
 from .spec import ExperimentSpec
-from .store import ResultsMismatchError, ResultStore
+from .store import ResultsMismatchError, ResultStore, StoreError
 
 BACKENDS = ("local", "ray")
 
@@ -190,15 +191,28 @@ def pending(spec: ExperimentSpec, store: ResultStore) -> list[TrialTask]:
     return [task for task in tasks if task.key not in stored]
 
 
+Key = tuple[str, str, int]
+
+
 @dataclass(frozen=True)
 class RunSummary:
-    """What a run did."""
+    """What a run did: `finished` trials run and stored (`stored` their keys), `skipped`
+    found stored when it began, `found` stored by another run while it ran, `left` to
+    another run still going when it ended, and `others`: the runs it met on the file."""
 
     planned: int
     skipped: int
     finished: int
     failed: tuple[tuple[TrialTask, str], ...]
     seconds: float
+    stored: tuple[Key, ...] = ()
+    found: tuple[Key, ...] = ()
+    left: tuple[Key, ...] = ()
+    others: tuple[dict, ...] = ()
+
+
+class RunStoppedError(RuntimeError):
+    """A run stopped by a fault it cannot go on after; the text says what was kept."""
 
 
 def run_experiment(
@@ -210,7 +224,10 @@ def run_experiment(
     address: str | None = None,
     progress: bool = True,
 ) -> RunSummary:
-    """Run every pending trial of `spec`, storing each in `results` as it finishes."""
+    """Run every pending trial of `spec`, storing each in `results` as it finishes.
+
+    Trials another live run on the same file has claimed are left to it; those it
+    stored meanwhile are counted, not run again (`ResultStore.claim`)."""
     if backend not in BACKENDS:
         raise ValueError(f"backend: got {backend!r}; allowed: {', '.join(BACKENDS)}")
     if jobs is not None and (not isinstance(jobs, int) or jobs < 1):
@@ -218,38 +235,131 @@ def run_experiment(
     tic = time.perf_counter()
     with ResultStore(results) as store:
         todo = pending(spec, store)
+        run = store.begin_run(spec.name)
+        state = _RunState(spec.name, store, run)
         planned = spec.n_trials
-        failed: list[tuple[TrialTask, str]] = []
-        finished = 0
         bar = _progress(len(todo), planned - len(todo), spec.name, progress)
+        for other in state.others.values():
+            bar.write(f"{describe_run(other)} is writing {store.path} too: each trial is run "
+                      "by the run that claims it first")  # fmt: skip
         exact = _ExactJobs(spec, store, bar, background=jobs != 1)
         stream = _run_here([])
         try:
-            if backend == "ray":
-                stream = _run_ray(todo, jobs, address)
-            elif jobs == 1 or len(todo) <= 1:
-                stream = _run_here(todo)
-            else:
-                stream = _run_pool(todo, jobs or os.cpu_count() or 1)
-            for task, row, error in stream:
-                if error is None:
-                    finished += store.add(row)
+            batch = todo
+            while batch:
+                tasks = state.claimed(batch, bar)
+                if backend == "ray":
+                    stream = _run_ray(tasks, jobs, address)
+                elif jobs == 1 or len(batch) <= 1:
+                    stream = _run_here(tasks)
                 else:
-                    failed.append((task, error))
-                    bar.write(
-                        f"trial {task.trial} of {task.scenario!r} / {task.allocator!r} failed: "
-                        f"{error}"
-                    )
-                bar.update(1)
-                exact.collect(wait=False)
+                    stream = _run_pool(tasks, jobs or os.cpu_count() or 1, len(batch))
+                for task, row, error in stream:
+                    state.outcome(task, row, error, bar)
+                    exact.collect(wait=False)
+                batch = state.orphans()
             exact.collect(wait=True)
+        except StoreError as err:
+            raise StoreError(
+                f"{err.problem}, after this run stored {len(state.stored)} trials", err.remedy
+            ) from None
+        except _WorkerLostError as lost:
+            task = lost.args[0]
+            raise RunStoppedError(
+                f"a worker process ended abruptly (killed, or out of memory) while running "
+                f"trial {task.trial} of {task.scenario!r} / {task.allocator!r}; the "
+                f"{len(state.stored)} trials this run stored are kept in {store.path}: run "
+                "the same command again to resume"
+            ) from None
         finally:
             stream.close()  # stops the workers when the run is interrupted
             exact.close()
             bar.close()
+            state.end()
     return RunSummary(
-        planned, planned - len(todo), finished, tuple(failed), time.perf_counter() - tic
-    )
+        planned, planned - len(todo), len(state.stored), tuple(state.failed),
+        time.perf_counter() - tic, tuple(state.stored), tuple(state.found),
+        tuple(state.left), tuple(state.others.values()),
+    )  # fmt: skip
+
+
+class _RunState:
+    """One run's claims and what became of each trial (`RunSummary`)."""
+
+    def __init__(self, experiment: str, store: ResultStore, run: int) -> None:
+        self.experiment, self.store, self.run = experiment, store, run
+        self.others = {r["id"]: r for r in store.live_runs(experiment, besides=run)}
+        self.stored: list[Key] = []
+        self.found: list[Key] = []
+        self.failed: list[tuple[TrialTask, str]] = []
+        self.held: dict[Key, tuple[TrialTask, int]] = {}
+
+    def claimed(self, tasks: list[TrialTask], bar) -> Iterator[TrialTask]:
+        """The tasks this run claims, as the backend asks for them."""
+        for task in tasks:
+            holder = self.store.claim(self.experiment, task.key, self.run)
+            if holder is None:
+                yield task
+                continue
+            if holder == 0:
+                self.found.append(task.key)
+            else:
+                self.held[task.key] = (task, holder)
+                if holder not in self.others:
+                    self.others[holder] = self.store.run_info(holder)
+            bar.update(1)
+
+    def outcome(self, task: TrialTask, row: dict | None, error: str | None, bar) -> None:
+        if error is None:
+            (self.stored if self.store.add(row) else self.found).append(task.key)
+        else:
+            self.failed.append((task, error))
+            bar.write(
+                f"trial {task.trial} of {task.scenario!r} / {task.allocator!r} failed: {error}"
+            )
+        bar.update(1)
+
+    def orphans(self) -> list[TrialTask]:
+        """The trials another run claimed, not stored, whose run has since gone: ours now."""
+        live = {r["id"] for r in self.store.live_runs(self.experiment, besides=self.run)}
+        gone = [key for key, (_, holder) in self.held.items() if holder not in live]
+        return [self.held.pop(key)[0] for key in gone]
+
+    @property
+    def left(self) -> list[Key]:
+        return list(self.held)
+
+    def end(self) -> None:
+        try:
+            stored = self.store.finished(self.experiment)
+            for key in [k for k in self.held if k in stored]:
+                self.found.append(key)
+                del self.held[key]
+            self.store.end_run(self.run)
+        except StoreError:
+            pass  # a run whose process is gone holds no claims
+
+
+def describe_run(run: dict) -> str:
+    """'another run (pid P on HOST, started T)'."""
+    return f"another run (pid {run.get('pid')} on {run.get('host')}, started {run.get('started')})"
+
+
+def describe_keys(keys) -> str:
+    """Keys grouped by cell, trial ranges compact: "'s' / 'a' trials 0-3, 7; ..."."""
+    cells: dict[tuple[str, str], list[int]] = {}
+    for scenario, allocator, trial in keys:
+        cells.setdefault((scenario, allocator), []).append(trial)
+    parts = []
+    for (scenario, allocator), trials in cells.items():
+        trials.sort()
+        spans, first = [], trials[0]
+        for a, b in zip(trials, [*trials[1:], None], strict=True):
+            if b != a + 1:
+                spans.append(f"{first}" if first == a else f"{first}-{a}")
+                first = b
+        parts.append(f"{scenario!r} / {allocator!r} trials {', '.join(spans)}")
+    return "; ".join(parts)
 
 
 Outcome = tuple[TrialTask, dict | None, str | None]
@@ -328,7 +438,7 @@ class _ExactJobs:
         if background and self.todo:
             context = multiprocessing.get_context("spawn")
             self.pool = cf.ProcessPoolExecutor(
-                max_workers=1, mp_context=context, initializer=_watch_parent,
+                max_workers=1, mp_context=context, initializer=_worker_start,
                 initargs=(os.getpid(),),
             )  # fmt: skip
             for scenario in self.todo:
@@ -392,24 +502,49 @@ def _run_here(tasks: list[TrialTask]) -> Iterator[Outcome]:
             yield task, None, _describe(err)
 
 
-def _run_pool(tasks: list[TrialTask], jobs: int) -> Iterator[Outcome]:
+class _WorkerLostError(Exception):
+    """A pool worker died (its task in args[0]): the pool cannot run on."""
+
+
+def _run_pool(tasks: Iterator[TrialTask], jobs: int, most: int) -> Iterator[Outcome]:
+    """Trials on a pool of `jobs` workers (at most `most`), each task taken from `tasks`
+    only when a worker is about to be free (so that its claim is fresh)."""
     context = multiprocessing.get_context("spawn")
     pool = cf.ProcessPoolExecutor(
-        max_workers=min(jobs, len(tasks)),
+        max_workers=min(jobs, most),
         mp_context=context,
-        initializer=_watch_parent,
+        initializer=_worker_start,
         initargs=(os.getpid(),),
     )
     try:
-        futures = {pool.submit(run_trial, task): task for task in tasks}
-        for future in cf.as_completed(futures):
-            task = futures[future]
-            try:
-                yield task, future.result(), None
-            except Exception as err:
-                yield task, None, _describe(err)
+        running: dict = {}
+        source = iter(tasks)
+        while True:
+            for task in source:
+                running[pool.submit(run_trial, task)] = task
+                if len(running) >= 2 * jobs:
+                    break
+            if not running:
+                return
+            done, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+            for future in done:
+                task = running.pop(future)
+                try:
+                    yield task, future.result(), None
+                except BrokenProcessPool:
+                    raise _WorkerLostError(task) from None
+                except Exception as err:
+                    yield task, None, _describe(err)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _worker_start(parent: int) -> None:
+    """A pool worker's start: warnings as one line, and an exit with the parent."""
+    import warnings
+
+    warnings.formatwarning = lambda message, category, *_, **__: f"warning: {message}\n"
+    _watch_parent(parent)
 
 
 def _watch_parent(parent: int) -> None:
@@ -424,7 +559,9 @@ def _watch_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True, name="watch-parent").start()
 
 
-def _run_ray(tasks: list[TrialTask], jobs: int | None, address: str | None) -> Iterator[Outcome]:
+def _run_ray(
+    tasks: Iterator[TrialTask], jobs: int | None, address: str | None
+) -> Iterator[Outcome]:
     try:
         import ray
     except ImportError:
@@ -437,12 +574,15 @@ def _run_ray(tasks: list[TrialTask], jobs: int | None, address: str | None) -> I
     try:
         remote = ray.remote(num_cpus=1)(run_trial)
         limit = jobs or max(1, int(ray.cluster_resources().get("CPU", 1)))
-        queue = list(reversed(tasks))
+        source = iter(tasks)
         running: dict = {}
-        while queue or running:
-            while queue and len(running) < limit:
-                task = queue.pop()
+        while True:
+            for task in source:
                 running[remote.remote(task)] = task
+                if len(running) >= limit:
+                    break
+            if not running:
+                return
             done, _ = ray.wait(list(running), num_returns=1)
             for ref in done:
                 task = running.pop(ref)
