@@ -7,9 +7,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from . import decide, episode, experiment, fidelity, optimal, run
-from .common import CliError
+from .common import CliError, file_error
 
 COMMANDS = (run, episode, decide, experiment, optimal, fidelity)
 
@@ -35,11 +36,19 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message, category, *_, **__) -> str:
+    return f"taskstream: warning: {message}\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     args = build_parser(argv).parse_args(argv)
+    warnings.formatwarning = _one_line_warning
     try:
-        return args.handler(args)
+        try:
+            return args.handler(args)
+        except OSError as err:  # a file no command expected to fail on (a trace, a page)
+            raise file_error(err) from None
     except CliError as err:
         print(f"taskstream {args.command}: error: {err}", file=sys.stderr)
         return 2

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import errno
 
 from ..allocators import (
     allocator_option_help,
@@ -21,7 +22,32 @@ from ..conveyor.config import PRESETS, RULES
 
 
 class CliError(Exception):
-    """A user's mistake, reported as one line."""
+    """A user's mistake, or a fault of a file, reported as one line."""
+
+
+#: What to do about an OS error, by errno (the rest: check the path, then run again).
+_REMEDIES = {
+    errno.ENOSPC: "free space, then run the same command again",
+    errno.EDQUOT: "free space (a disk quota), then run the same command again",
+    errno.EACCES: "make it writable, or write elsewhere{flag}",
+    errno.EPERM: "make it writable, or write elsewhere{flag}",
+    errno.EROFS: "the place is read-only: write elsewhere{flag}",
+    errno.ENOENT: "make the folder first, or write elsewhere{flag}",
+    errno.ENOTDIR: "a file stands where a folder is expected: write elsewhere{flag}",
+    errno.EISDIR: "a folder stands where a file is expected: write elsewhere{flag}",
+    errno.EFBIG: "the file grew past a size limit: free space or raise the limit, then "
+    "run the same command again",
+}
+
+
+def file_error(err: OSError, what: str = "a file", flag: str = "") -> CliError:
+    """The one line of an OSError met writing or reading `what`: the file, the error and
+    what to do (`flag`: the option that names another place)."""
+    where = err.filename or what
+    remedy = _REMEDIES.get(
+        err.errno, "check the path and the disk, then run the same command again{flag}"
+    ).format(flag=f" (with {flag})" if flag else "")
+    return CliError(f"{what}: {where}: {err.strerror or err}; {remedy}")
 
 
 def _flag(name: str) -> str:

@@ -18,6 +18,7 @@ from .common import (
     CliError,
     add_scenario_and_allocator,
     allocator_from_args,
+    file_error,
     flag_options,
     int_arg,
     parse_option_value,
@@ -156,7 +157,7 @@ def _write(args: argparse.Namespace, trials: list) -> None:
             write_gif(trials, args.gif)
             print(f"gif: {args.gif}")
     except OSError as err:
-        raise CliError(f"cannot write {err.filename!r} ({err.strerror})") from None
+        raise file_error(err, "cannot write", "--trace, --html or --gif") from None
     except ValueError as err:
         raise CliError(str(err)) from None
     for letter, trial in zip("AB", trials, strict=False):

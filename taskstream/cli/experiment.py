@@ -1,4 +1,5 @@
-"""`taskstream experiment run|report|export`: run an experiment file, report, export."""
+"""`taskstream experiment run|report|export|recover`: run an experiment file, report,
+export, recover a damaged results file."""
 
 from __future__ import annotations
 
@@ -9,13 +10,14 @@ from ..experiments import (
     ExperimentFileError,
     ResultsMismatchError,
     ResultStore,
+    StoreError,
     export_csv,
     export_parquet,
     load,
     run_experiment,
 )
-from ..experiments.runner import BACKENDS
-from .common import CliError, int_arg
+from ..experiments.runner import BACKENDS, describe_keys, describe_run
+from .common import CliError, file_error, int_arg
 
 
 def add_parser(commands, argv: list[str]) -> None:
@@ -108,6 +110,22 @@ def add_parser(commands, argv: list[str]) -> None:
     export.add_argument("--experiment", default=None, help="only this experiment's trials")
     export.set_defaults(handler=export_command)
 
+    recover = sub.add_parser(
+        "recover",
+        help="copy what a damaged results database still holds into a new one",
+        description="Read every trial a damaged results database still holds, row by row, "
+        "and store them in a new database (the damaged one is only read); running the "
+        "experiment with --results NEW then runs the lost trials again.",
+    )
+    recover.add_argument("results", metavar="RESULTS", help="the damaged SQLite database")
+    recover.add_argument(
+        "--out",
+        default=None,
+        metavar="PATH",
+        help="the new database (default: RESULTS without .sqlite, plus '-recovered.sqlite')",
+    )
+    recover.set_defaults(handler=recover_command)
+
 
 def run_command(args: argparse.Namespace) -> int:
     try:
@@ -124,23 +142,56 @@ def run_command(args: argparse.Namespace) -> int:
             address=args.address,
             progress=not args.quiet,
         )
-    except (ResultsMismatchError, RuntimeError, ValueError) as err:
+    except (ResultsMismatchError, StoreError, RuntimeError, ValueError) as err:
         raise CliError(str(err)) from None
     print(
         f"{spec.name}: {summary.finished} trials run, {summary.skipped} already stored, "
         f"{len(summary.failed)} failed, of {summary.planned}, in {summary.seconds:.0f} s; "
         f"results in {results}"
     )
+    for line in sharing_lines(summary):
+        print(line)
     if summary.failed:
         print("failed trials are retried by running the same command again")
         return 1
     return 0
 
 
+def sharing_lines(summary) -> list[str]:
+    """What a run did beside the other runs it met on its file (none: no lines)."""
+    if not (summary.others or summary.found or summary.left):
+        return []
+    lines = [f"{describe_run(r)} was writing the same file" for r in summary.others]
+    if summary.stored:
+        lines.append(f"  this run ran and stored {describe_keys(summary.stored)}")
+    if summary.found:
+        lines.append(
+            f"  {len(summary.found)} found stored by another run meanwhile (not run here): "
+            f"{describe_keys(summary.found)}"
+        )
+    if summary.left:
+        lines.append(
+            f"  {len(summary.left)} left to the other run, still going (run this command "
+            f"again once it ends, to run any it did not store): {describe_keys(summary.left)}"
+        )
+    return lines
+
+
 def _open(path: str) -> ResultStore:
     if not Path(path).is_file():
         raise CliError(f"RESULTS: no file {path!r}; allowed: a database made by 'experiment run'")
-    return ResultStore(path)
+    try:
+        return ResultStore(path, readonly=True)
+    except StoreError as err:
+        raise CliError(str(err)) from None
+
+
+def _read(store: ResultStore, read):
+    """`read(store)`, a fault of the file as one line."""
+    try:
+        return read(store)
+    except StoreError as err:
+        raise CliError(str(err)) from None
 
 
 def _rows(store: ResultStore, experiment: str | None, *, one: bool) -> list[dict]:
@@ -158,10 +209,10 @@ def report_command(args: argparse.Namespace) -> int:
     from ..experiments.report import write_report
 
     with _open(args.results) as store:
-        rows = _rows(store, args.experiment, one=True)
+        rows = _read(store, lambda s: _rows(s, args.experiment, one=True))
         exact = {
             scenario: entry["exact_values"]
-            for scenario, entry in store.exact(rows[0]["experiment"]).items()
+            for scenario, entry in _read(store, lambda s: s.exact(rows[0]["experiment"])).items()
         } if rows else {}  # fmt: skip
     if not rows:
         raise CliError(f"RESULTS: {args.results} holds no trials")
@@ -172,22 +223,43 @@ def report_command(args: argparse.Namespace) -> int:
             f"--baseline: got {args.baseline!r}; allowed: a scenario of the results "
             f"({', '.join(scenarios)})"
         )
-    files = write_report(
-        rows, out, exact=exact, viewers=not args.no_viewers, baseline=args.baseline
-    )
+    try:
+        files = write_report(
+            rows, out, exact=exact, viewers=not args.no_viewers, baseline=args.baseline
+        )
+    except OSError as err:
+        raise file_error(err, "the report", "--out") from None
     print(f"report: {files.html} (and {files.markdown.name}, {len(files.figures)} figures)")
     return 0
 
 
 def export_command(args: argparse.Namespace) -> int:
     with _open(args.results) as store:
-        rows = _rows(store, args.experiment, one=False)
+        rows = _read(store, lambda s: _rows(s, args.experiment, one=False))
     out = Path(args.out) if args.out else _beside(args.results, f".{args.format}")
     try:
         (export_csv if args.format == "csv" else export_parquet)(rows, out)
     except RuntimeError as err:
         raise CliError(str(err)) from None
+    except OSError as err:
+        raise file_error(err, "the export", "--out") from None
     print(f"exported {len(rows)} trials to {out}")
+    return 0
+
+
+def recover_command(args: argparse.Namespace) -> int:
+    from ..experiments.salvage import salvage
+
+    out = Path(args.out) if args.out else _beside(args.results, "-recovered.sqlite")
+    try:
+        copied = salvage(args.results, out)
+    except StoreError as err:
+        raise CliError(str(err)) from None
+    print(
+        f"recovered {copied.trials} trials and {copied.exact} exact solutions of "
+        f"{args.results} into {out} ({copied.unreadable} rows could not be read); resume "
+        f"with 'taskstream experiment run FILE --results {out}'"
+    )
     return 0
 
 

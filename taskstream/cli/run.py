@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..allocators import allocator_presets
 from ..conveyor import ConveyorModel
-from ..experiments import ResultsMismatchError, ResultStore, run_experiment
+from ..experiments import ResultsMismatchError, ResultStore, StoreError, run_experiment
 from ..experiments.report import cells_of
 from ..experiments.runner import BACKENDS
 from ..experiments.spec import AllocatorSpec, ExperimentSpec, ScenarioSpec
@@ -105,10 +105,13 @@ def run(args: argparse.Namespace) -> int:
         summary = run_experiment(
             spec, args.results, jobs=args.jobs, backend=args.backend, progress=not args.quiet
         )
-    except (ValueError, ResultsMismatchError) as err:
+    except (ValueError, RuntimeError, ResultsMismatchError, StoreError) as err:
         raise CliError(str(err)) from None
-    with ResultStore(args.results) as store:
-        rows = [r for r in store.rows(spec.name) if r["trial"] < spec.trials]
+    try:
+        with ResultStore(args.results, readonly=True) as store:
+            rows = [r for r in store.rows(spec.name) if r["trial"] < spec.trials]
+    except StoreError as err:
+        raise CliError(str(err)) from None
     (cell,) = cells_of(rows)
     options = ", ".join(f"{k}={v}" for k, v in spec.allocators[0].options) or "defaults"
     print(
