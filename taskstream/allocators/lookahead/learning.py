@@ -20,6 +20,7 @@ import fcntl
 import hashlib
 import os
 import warnings
+import zipfile
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 from pathlib import Path
@@ -239,13 +240,47 @@ def _code() -> str:
 
 def keep_values(config: ConveyorConfig, rule: RuleSettings, learning: tuple, table) -> None:
     """Keep a table learnt for (config, rule, learning) where `learnt_values` finds it
-    (written whole, then renamed: a crash never leaves half a table)."""
+    (written whole, then renamed: a crash never leaves half a table). A table that
+    cannot be written (a full disk, a read-only folder) is warned of, in one line, and
+    not kept: the next process learns it again."""
     path = _kept_path(config, rule, learning)
     if path is not None:
         keys, values, offsets = table
         partial = path.with_suffix(".partial.npz")
-        np.savez(partial, keys=keys, values=values, offsets=offsets)
-        os.replace(partial, path)
+        try:
+            np.savez(partial, keys=keys, values=values, offsets=offsets)
+            os.replace(partial, path)
+        except OSError as err:
+            partial.unlink(missing_ok=True)
+            warnings.warn(
+                f"learnt values: cannot keep them in {path} ({err.strerror or err}); the "
+                "next process learns them again: free space, or set TASKSTREAM_CACHE to "
+                "another folder ('off' keeps none)",
+                stacklevel=2,
+            )
+
+
+def _read_kept(path: Path):
+    """The table kept in `path`, or None (warned of, the file set aside as .damaged)
+    when it cannot be read or is not a table."""
+    try:
+        with np.load(path) as kept:
+            table = kept["keys"], kept["values"], kept["offsets"]
+        keys, values, offsets = table
+        if not (keys.dtype == offsets.dtype == np.int64 and values.dtype == np.float64
+                and keys.shape == values.shape and keys.ndim == offsets.ndim == 1):  # fmt: skip
+            raise ValueError("its arrays are not a learnt table's")
+        return table
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as err:
+        aside = path.with_suffix(".damaged")
+        try:
+            os.replace(path, aside)
+            done = f"set aside as {aside.name}"
+        except OSError:
+            done = "left as it is"
+        warnings.warn(f"learnt values: {path} cannot be read ({err}); {done}, and the "
+                      "values learnt again", stacklevel=3)  # fmt: skip
+        return None
 
 
 @lru_cache(maxsize=4)
@@ -258,7 +293,8 @@ def learnt_values(
     and learning takes a minute or more. A kept table's name digests everything the
     values depend on (the configuration, the rule, the learning's settings and seed, and
     the source of the rules and the learning), so it is the one learning would make
-    again. A folder that cannot be written is warned of, and learning goes without."""
+    again. The cache is a shortcut only: a folder that cannot be written, a full disk or
+    a damaged kept table is warned of in one line, and learning goes on without it."""
     rounds, states, explore, seed = learning
 
     def learn():
@@ -269,15 +305,20 @@ def learnt_values(
         path = _kept_path(config, rule, learning)
         lock = None if path is None else open(path.with_suffix(".lock"), "w")  # noqa: SIM115
     except OSError as err:
-        warnings.warn(f"learnt values: cannot keep them ({err}); learning without", stacklevel=2)
+        warnings.warn(
+            f"learnt values: cannot keep them in {cache_directory()} ({err.strerror or err}); "
+            "learning without: make it writable, or set TASKSTREAM_CACHE to another folder",
+            stacklevel=2,
+        )
         return learn()
     if lock is None:
         return learn()
     with lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # another process learning the same waits, then loads
         if path.exists():
-            with np.load(path) as kept:
-                return kept["keys"], kept["values"], kept["offsets"]
+            table = _read_kept(path)
+            if table is not None:
+                return table
         table = learn()
         keep_values(config, rule, learning, table)
         return table
