@@ -6,11 +6,14 @@ longer needed). Each file is written in full, flushed to the disk and then renam
 a stop at any moment leaves only finished stages; a file that still cannot be read, or
 does not fit its stage, is set aside with a warning and computed again. The folder
 names the solve it belongs to (configuration, sequence, relaxation and the source of
-the rules and the solver's numerical modules) and is refused for another.
+the rules and the solver's numerical modules) and is refused for another, as it is
+while another process solves into it (a lock held for the solve). A stage that cannot
+be written (a full disk) stops the solve with one line; the stages before are kept.
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import os
 import warnings
@@ -30,15 +33,28 @@ class Checkpoint:
         self.folder = Path(folder)
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
+            self._lock = open(self.folder / "solve.lock", "w")  # noqa: SIM115 (held for the solve)
+            try:
+                fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                self._lock.close()
+                raise ValueError(
+                    f"checkpoint: {self.folder} is in use by another solve still running; "
+                    "allowed: wait for it to end (then run again to use its stages), or "
+                    "another folder"
+                ) from None
             stamp = self.folder / "solve.txt"
             what = repr((config, tuple(bits), relax, _source_digest()))
-            if stamp.exists() and stamp.read_text() != what:
+            if stamp.exists() and stamp.read_text(errors="replace") != what:
                 raise ValueError(
                     f"checkpoint: {self.folder} holds the stages of another solve (another "
                     "configuration, sequence, relaxation or solver); allowed: an empty "
                     "folder or this solve's own"
                 )
-            stamp.write_text(what)
+            if not stamp.exists():  # written whole, then renamed, like the stages
+                partial = stamp.with_suffix(".partial")
+                partial.write_text(what)
+                os.replace(partial, stamp)
         except OSError as err:
             raise ValueError(
                 f"checkpoint: got {str(folder)!r} ({err.strerror or err}); allowed: a folder "
@@ -51,11 +67,19 @@ class Checkpoint:
     def keep(self, phase: str, t: int, array: np.ndarray) -> None:
         """Keep stage t's keys ("forward") or values ("backward")."""
         partial = self.folder / f"{phase}-{t:03d}.partial.npy"
-        with open(partial, "wb") as out:
-            np.save(out, array)
-            out.flush()
-            os.fsync(out.fileno())
-        os.replace(partial, self._path(phase, t))
+        try:
+            with open(partial, "wb") as out:
+                np.save(out, array)
+                out.flush()
+                os.fsync(out.fileno())
+            os.replace(partial, self._path(phase, t))
+        except OSError as err:
+            partial.unlink(missing_ok=True)
+            raise ValueError(
+                f"checkpoint: cannot write {partial} ({err.strerror or err}); the stages "
+                "done before are kept: free space, then run the same command again to "
+                "resume from them"
+            ) from None
         if phase == "backward" and self._path(phase, t + 1).exists():
             self._path(phase, t + 1).unlink()
 
