@@ -166,7 +166,7 @@ def sharing_lines(summary) -> list[str]:
         lines.append(f"  this run ran and stored {describe_keys(summary.stored)}")
     if summary.found:
         lines.append(
-            f"  {len(summary.found)} found stored by another run meanwhile (not run here): "
+            f"  {len(summary.found)} stored by the other run meanwhile (not run here): "
             f"{describe_keys(summary.found)}"
         )
     if summary.left:

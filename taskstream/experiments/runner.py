@@ -197,8 +197,9 @@ Key = tuple[str, str, int]
 @dataclass(frozen=True)
 class RunSummary:
     """What a run did: `finished` trials run and stored (`stored` their keys), `skipped`
-    found stored when it began, `found` stored by another run while it ran, `left` to
-    another run still going when it ended, and `others`: the runs it met on the file."""
+    found stored when it began, `found` stored by other runs while it ran, `left` to
+    another run still going when it ended, and `others`: the other runs on the file
+    while it ran."""
 
     planned: int
     skipped: int
@@ -289,6 +290,7 @@ class _RunState:
     def __init__(self, experiment: str, store: ResultStore, run: int) -> None:
         self.experiment, self.store, self.run = experiment, store, run
         self.others = {r["id"]: r for r in store.live_runs(experiment, besides=run)}
+        self.before = store.finished(experiment)
         self.stored: list[Key] = []
         self.found: list[Key] = []
         self.failed: list[tuple[TrialTask, str]] = []
@@ -330,12 +332,17 @@ class _RunState:
         return list(self.held)
 
     def end(self) -> None:
+        """Free this run's claims; `found` becomes every trial the other runs stored
+        while it ran, and `others` every run that came meanwhile."""
         try:
-            stored = self.store.finished(self.experiment)
-            for key in [k for k in self.held if k in stored]:
-                self.found.append(key)
-                del self.held[key]
             self.store.end_run(self.run)
+            now = self.store.finished(self.experiment)
+            mine = set(self.stored)
+            self.found = sorted(k for k in now if k not in self.before and k not in mine)
+            self.held = {k: v for k, v in self.held.items() if k not in now}
+            for other in self.store.runs(self.experiment):
+                if other["id"] > self.run:
+                    self.others.setdefault(other["id"], other)
         except StoreError:
             pass  # a run whose process is gone holds no claims
 

@@ -133,7 +133,12 @@ def fault(path: Path, err: BaseException, *, writing: bool = True) -> StoreError
             f"{path} cannot be {'written' if writing else 'read'} ({text})",
             "make it (and its folder) writable, or use another --results path",
         )
-    if "unable to open" in low or errno in (2, 20, 21):
+    if errno in (17, 20):  # a file where a folder of the path should be
+        return StoreError(
+            f"{path}: its folder cannot be made ({text}: {getattr(err, 'filename', '')})",
+            "a file stands in the way: move it, or use another --results path",
+        )
+    if "unable to open" in low or errno in (2, 21):
         return StoreError(
             f"{path} cannot be opened ({text})",
             "check that its folder exists and is a folder, or use another --results path",
@@ -379,6 +384,14 @@ class ResultStore:
             row = self.db.execute("SELECT * FROM runs WHERE id = ?", (run,)).fetchone()
         return dict(row) if row is not None else {"id": run}
 
+    def runs(self, experiment: str) -> list[dict]:
+        """Every run of `experiment` registered on the file, oldest first."""
+        with self._faults():
+            rows = self.db.execute(
+                "SELECT * FROM runs WHERE experiment = ? ORDER BY id", (experiment,)
+            ).fetchall()
+        return [dict(r) for r in rows]
+
     def live_runs(self, experiment: str, *, besides: int) -> list[dict]:
         """The other runs of `experiment` whose process is still there."""
         with self._faults():
@@ -428,10 +441,11 @@ def _process_stamp(pid: int) -> str:
 
 def _alive(run: dict) -> bool:
     """Whether a registered, unended run's process is still there. WAL needs the runs
-    on one machine, so a run registered from another host is taken as gone."""
-    if run.get("ended") or run.get("host") != platform.node():
-        return False
+    on one machine, so a run registered from another host is taken as gone; so is an
+    earlier run of this very process (one that stopped without ending)."""
     pid = run["pid"]
+    if run.get("ended") or run.get("host") != platform.node() or pid == os.getpid():
+        return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:

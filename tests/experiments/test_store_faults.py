@@ -112,7 +112,8 @@ def test_salvage_keeps_what_a_damaged_page_spares(clean, tmp_path):
     db = tmp_path / "holed.sqlite"
     data = bytearray(clean.read_bytes())
     page = 4096
-    data[3 * page : 4 * page] = bytes(page)  # one page of the trials' rows zeroed
+    at = data.rfind(b'{"rest_threshold": 2.5}') // page  # a page of trial rows, not an index
+    data[at * page : (at + 1) * page] = bytes(page)
     db.write_bytes(bytes(data))
     with pytest.raises(StoreError, match="damaged"):
         ResultStore(db)
@@ -124,19 +125,16 @@ def test_salvage_keeps_what_a_damaged_page_spares(clean, tmp_path):
         salvage(db, tmp_path / "copy.sqlite")
 
 
-class _Full:
-    """A store that may grow by `pages` pages: a disk that fills mid-run."""
+def _full(pages: int):
+    """A store's `_create` that lets it grow by `pages` pages: a disk that fills mid-run."""
+    create = ResultStore._create
 
-    def __init__(self, pages: int) -> None:
-        self.pages = pages
-
-    def __call__(self, store) -> None:
-        _create(store)
+    def _create(store) -> None:
+        create(store)
         used = store.db.execute("PRAGMA page_count").fetchone()[0]
-        store.db.execute(f"PRAGMA max_page_count = {used + self.pages}")
+        store.db.execute(f"PRAGMA max_page_count = {used + pages}")
 
-
-_create = ResultStore._create
+    return _create
 
 
 @pytest.mark.parametrize("pages", [1, 3])
@@ -145,7 +143,7 @@ def test_a_full_disk_keeps_the_trials_before_and_resumes(
 ):
     db = tmp_path / "full.sqlite"
     with monkeypatch.context() as patch:
-        patch.setattr(ResultStore, "_create", _Full(pages))
+        patch.setattr(ResultStore, "_create", _full(pages))
         assert _run(small_file, db) == 2
     err = _one_line(capsys)
     assert f"{db}: the disk is full" in err and "run the same command again" in err
@@ -229,13 +227,13 @@ def test_a_read_only_file_is_named(small_file, clean, tmp_path, capsys):
         db.chmod(0o644)
 
 
-#: Twelve trials of about a second each: long enough for a second run to join.
+#: Eight trials of about a second each: long enough for a second run to join.
 SLOW = textwrap.dedent(
     """\
     [experiment]
     name = "shared"
     seed = 5
-    trials = 6
+    trials = 4
 
     [[allocator]]
     label = "Slow A"
