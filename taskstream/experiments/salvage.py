@@ -1,8 +1,8 @@
 """What a damaged results file still holds, copied into a new one.
 
-The damaged file is only read (opened immutable: no journal is replayed, nothing is
-written beside it). Trials are read one row id at a time, so a damaged page costs the
-rows on it and not the rest; the copy is an ordinary results file, and running the
+The damaged file is only read (read-only, with its WAL journal if that can be read).
+Trials are read one row id at a time, so a damaged page costs the rows on it and not
+the rest; the copy is an ordinary results file, and running the
 experiment on it runs the lost trials again.
 """
 
@@ -34,14 +34,7 @@ def salvage(damaged: str | Path, out: str | Path) -> Salvage:
         raise StoreError(f"{out} exists", "name a new file for the copy (--out)")
     if not damaged.is_file():
         raise StoreError(f"{damaged}: no such file", "name the damaged results file")
-    try:
-        source = sqlite3.connect(f"{damaged.resolve().as_uri()}?immutable=1", uri=True)
-        source.row_factory = sqlite3.Row
-        source.execute("SELECT name FROM sqlite_master").fetchall()
-    except sqlite3.Error as err:
-        raise StoreError(
-            f"{damaged}: SQLite can read nothing of it ({err})", "nothing was copied"
-        ) from None
+    source = _open(damaged)
     trials = exact = unreadable = 0
     try:
         with ResultStore(out) as store:
@@ -64,6 +57,24 @@ def salvage(damaged: str | Path, out: str | Path) -> Salvage:
     finally:
         source.close()
     return Salvage(trials, exact, unreadable)
+
+
+def _open(damaged: Path) -> sqlite3.Connection:
+    """`damaged` for reading only: with its WAL journal if it can, else as the file is."""
+    uri = damaged.resolve().as_uri()
+    error = None
+    for mode in ("mode=ro", "immutable=1"):
+        try:
+            source = sqlite3.connect(f"{uri}?{mode}", uri=True)
+            source.row_factory = sqlite3.Row
+            source.execute("SELECT name FROM sqlite_master").fetchall()
+            return source
+        except sqlite3.Error as err:
+            error = err
+    raise StoreError(
+        f"{damaged}: SQLite can read nothing of it ({error})",
+        "nothing was copied: run the experiment with a new --results file",
+    )
 
 
 def _rows(source: sqlite3.Connection, table: str, path: Path):

@@ -114,9 +114,14 @@ def fault(path: Path, err: BaseException, *, writing: bool = True) -> StoreError
     text = getattr(err, "strerror", None) or str(err)
     low = text.lower()
     errno = getattr(err, "errno", None)
-    if "not a database" in low or "malformed" in low or "corrupt" in low:
-        kind = "not a database" if "not a database" in low else "damaged"
-        return StoreError(f"{path} is {kind} ({text})", recover_hint(path))
+    if "not a database" in low:
+        return StoreError(
+            f"{path} is not a database ({text})",
+            f"it was left as it is: use another --results path (if it was a results file, "
+            f"'taskstream experiment recover {path}' copies what it still holds)",
+        )
+    if "malformed" in low or "corrupt" in low:
+        return StoreError(f"{path} is damaged ({text})", recover_hint(path))
     if "full" in low or errno == 28:
         return StoreError(
             f"{path}: the disk is full ({text})",

@@ -98,7 +98,7 @@ def test_a_truncated_file_is_refused_and_recovered_to_the_same_rows(
         before = _digest(db)
         assert _run(small_file, db) == 2, cut
         err = _one_line(capsys)
-        assert str(db) in err and "taskstream experiment recover" in err and ".recover" in err
+        assert str(db) in err and f"taskstream experiment recover {db}" in err
         assert _digest(db) == before  # never repaired, never written
 
         assert main(["experiment", "recover", str(db)]) == 0
@@ -260,7 +260,15 @@ def _env() -> dict:
     return env
 
 
-def test_two_runs_on_one_file_run_each_trial_once(tmp_path):
+@pytest.fixture(scope="module")
+def slow_clean(tmp_path_factory) -> list[dict]:
+    """SLOW's rows, run without a fault."""
+    db = tmp_path_factory.mktemp("slow") / "clean.sqlite"
+    run_experiment(parse(SLOW), db, jobs=2, progress=False)
+    return _rows(db)
+
+
+def test_two_runs_on_one_file_run_each_trial_once(tmp_path, slow_clean):
     file = tmp_path / "slow.toml"
     file.write_text(SLOW)
     db = tmp_path / "shared.sqlite"
@@ -282,9 +290,7 @@ def test_two_runs_on_one_file_run_each_trial_once(tmp_path):
     assert "another run (pid " in second.stdout and "this run ran and stored" in second.stdout
     rows = _rows(db)
     assert len({(r["scenario"], r["allocator"], r["trial"]) for r in rows}) == len(rows) == planned
-    clean = tmp_path / "clean.sqlite"
-    run_experiment(parse(SLOW), clean, jobs=1, progress=False)
-    assert rows == _rows(clean)
+    assert rows == slow_clean
 
 
 def _count(db: Path) -> int:
@@ -293,3 +299,37 @@ def _count(db: Path) -> int:
             return con.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
     except sqlite3.Error:
         return 0
+
+
+def _workers(pid: int) -> list[int]:
+    try:
+        children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    except OSError:
+        return []
+    return [int(c) for c in children if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="finds the workers in /proc")
+def test_a_killed_worker_stops_the_run_in_one_line_and_it_resumes(tmp_path, slow_clean):
+    file = tmp_path / "slow.toml"
+    file.write_text(SLOW)
+    db = tmp_path / "r.sqlite"
+    command = [sys.executable, "-m", "taskstream.cli", "experiment", "run", str(file),
+               "--results", str(db), "--jobs", "2", "--quiet"]  # fmt: skip
+    run = subprocess.Popen(command, env=_env(), cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and run.poll() is None:
+        workers = _workers(run.pid)
+        if workers and _count(db) >= 1:
+            os.kill(workers[0], 9)
+            break
+        time.sleep(0.05)
+    _, err = run.communicate(timeout=120)
+    assert run.returncode == 2, err
+    err = err.strip()
+    assert "\n" not in err and "a worker process ended abruptly" in err
+    assert "run the same command again to resume" in err
+    done = subprocess.run(command, env=_env(), cwd=tmp_path, capture_output=True, text=True,
+                          timeout=300)  # fmt: skip
+    assert done.returncode == 0 and not done.stderr
+    assert _rows(db) == slow_clean
