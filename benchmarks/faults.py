@@ -20,6 +20,7 @@ taskstream's one-line errors and warnings), and damaged files written to.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import random
@@ -181,14 +182,19 @@ class Case:
         self.bad += _bad_message(err)
 
 
-def _kill_after(proc: subprocess.Popen, delay: float) -> bool:
-    """kill -9 `proc` after `delay` s; whether it was still running."""
+def _kill_after(proc: subprocess.Popen, delay: float, orphans: bool = False) -> bool:
+    """kill -9 `proc` after `delay` s; whether it was still running. `orphans`: then
+    also every process it had started (a local Ray's), which would outlive it."""
     deadline = time.monotonic() + delay
     while time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.01)
     if proc.poll() is not None:
         return False
+    children = _descendants(proc.pid) if orphans else []
     proc.send_signal(signal.SIGKILL)
+    for pid in children:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
     return True
 
 
@@ -241,13 +247,15 @@ class Sweep:
         folder.mkdir()
         return Case(folder)
 
-    def ref(self, name: str, jobs: int = 2) -> dict:
-        if name not in self.reference:
-            case = self._case(f"reference-{name}", 0)
+    def ref(self, name: str, backend: str = "local") -> dict:
+        """The rows of an uninterrupted run (timed, on each backend asked for)."""
+        if name + backend not in self.seconds:
+            case = self._case(f"reference-{name}-{backend}", 0)
+            jobs = 1 if name == "learning" else 2
             tic = time.monotonic()
-            case.run(_cli(*_run_args(self.files[name], case.work / "r.sqlite", jobs)))
-            self.seconds[name] = time.monotonic() - tic
-            self.reference[name] = _rows(case.work / "r.sqlite")
+            case.run(_cli(*_run_args(self.files[name], case.work / "r.sqlite", jobs, backend)))
+            self.seconds[name + backend] = time.monotonic() - tic
+            self.reference.setdefault(name, _rows(case.work / "r.sqlite"))
         return self.reference[name]
 
     def _outcome(self, case: Case, db: Path, before: dict, name: str) -> tuple[bool, int]:
@@ -259,15 +267,15 @@ class Sweep:
     def kill(self, kind: str, i: int) -> tuple[bool, int, int, int]:
         """kill -9 of the run, of a pool worker, of a Ray worker, or during learning."""
         name = "learning" if kind == "kill-learning" else "quick"
-        self.ref(name)
+        backend = "ray" if kind.startswith("kill-ray") else "local"
+        self.ref(name, backend)
         case = self._case(kind, i)
         db = case.work / "r.sqlite"
-        backend = "ray" if kind == "kill-ray-worker" else "local"
         jobs = 1 if name == "learning" else 2
         proc = case.start(_cli(*_run_args(self.files[name], db, jobs, backend)))
-        delay = self.rng.uniform(0.1, 1.0) * self.seconds[name]
-        if kind in ("kill-run", "kill-learning"):
-            landed = _kill_after(proc, delay)
+        delay = self.rng.uniform(0.1, 1.0) * self.seconds[name + backend]
+        if kind in ("kill-run", "kill-learning", "kill-ray-run"):
+            landed = _kill_after(proc, delay, orphans=backend == "ray")
             proc.wait()
         else:
             marker = "ray::run_trial" if backend == "ray" else "spawn_main"
@@ -307,7 +315,7 @@ class Sweep:
         """A finished results file cut at a random length, then run, recover, run."""
         self.ref("quick")
         case = self._case(kind, i)
-        whole = self.work / "reference-quick-0" / "r.sqlite"
+        whole = self.work / "reference-quick-local-0" / "r.sqlite"
         db = case.work / "r.sqlite"
         data = whole.read_bytes()
         db.write_bytes(data[: self.rng.randrange(0, len(data))])
@@ -351,6 +359,7 @@ class Sweep:
 KINDS = {
     "kill-run": Sweep.kill,
     "kill-worker": Sweep.kill,
+    "kill-ray-run": Sweep.kill,
     "kill-ray-worker": Sweep.kill,
     "kill-learning": Sweep.kill,
     "kill-bound": Sweep.bound,
@@ -364,7 +373,7 @@ KINDS = {
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--faults", type=int, default=10, help="faults of each kind")
-    parser.add_argument("--ray-faults", type=int, default=3, help="of the Ray kind (slow)")
+    parser.add_argument("--ray-faults", type=int, default=3, help="of each Ray kind (slow)")
     parser.add_argument("--kinds", default=",".join(KINDS), help="comma-separated")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--keep", action="store_true", help="keep the work folder")
@@ -377,13 +386,13 @@ def main() -> None:
     lines = []
     try:
         for kind in kinds:
-            if kind == "kill-ray-worker":
+            if kind.startswith("kill-ray"):
                 try:
                     import ray  # noqa: F401
                 except ImportError:
-                    print("kill-ray-worker: skipped (Ray is not installed)")
+                    print(f"{kind}: skipped (Ray is not installed)")
                     continue
-            count = args.ray_faults if kind == "kill-ray-worker" else args.faults
+            count = args.ray_faults if kind.startswith("kill-ray") else args.faults
             tally = [0, 0, 0, 0, 0]
             tic = time.monotonic()
             for i in range(count):
