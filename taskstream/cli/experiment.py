@@ -255,10 +255,11 @@ def recover_command(args: argparse.Namespace) -> int:
         copied = salvage(args.results, out)
     except StoreError as err:
         raise CliError(str(err)) from None
+    lost = "some" if copied.unreadable is None else copied.unreadable
     print(
         f"recovered {copied.trials} trials and {copied.exact} exact solutions of "
-        f"{args.results} into {out} ({copied.unreadable} rows could not be read); resume "
-        f"with 'taskstream experiment run FILE --results {out}'"
+        f"{args.results} into {out} ({lost} trials could not be read); run the lost ones "
+        f"again with 'taskstream experiment run FILE --results {out}'"
     )
     return 0
 

@@ -1,14 +1,16 @@
 """What a damaged results file still holds, copied into a new one.
 
-The damaged file is only read (read-only, with its WAL journal if that can be read).
-Trials are read one row id at a time, so a damaged page costs the rows on it and not
-the rest; the copy is an ordinary results file, and running the
-experiment on it runs the lost trials again.
+The damaged file is only read: its bytes (and its WAL journal's) are copied to a
+private folder, and the copy is read. Trials are read one row id at a time, so a
+damaged page costs the rows on it and not the rest; the copy is an ordinary results
+file, and running the experiment on it runs the lost trials again.
 """
 
 from __future__ import annotations
 
+import shutil
 import sqlite3
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,11 +22,12 @@ REQUIRED = tuple(name for name, kind in COLUMNS.items() if "NOT NULL" in kind)
 
 @dataclass(frozen=True)
 class Salvage:
-    """What a salvage copied: trials and exact solutions, and row ids it could not read."""
+    """What a salvage copied (trials and exact solutions), and the trials it could not
+    read (None: the file no longer says how many it held)."""
 
     trials: int
     exact: int
-    unreadable: int
+    unreadable: int | None
 
 
 def salvage(damaged: str | Path, out: str | Path) -> Salvage:
@@ -34,51 +37,74 @@ def salvage(damaged: str | Path, out: str | Path) -> Salvage:
         raise StoreError(f"{out} exists", "name a new file for the copy (--out)")
     if not damaged.is_file():
         raise StoreError(f"{damaged}: no such file", "name the damaged results file")
-    source = _open(damaged)
-    trials = exact = unreadable = 0
-    try:
-        with ResultStore(out) as store:
-            for row in _rows(source, "trials", damaged):
-                if row is None or any(row.get(k) is None for k in REQUIRED):
-                    unreadable += 1
-                else:
-                    trials += store.add(row)
-            for row in _rows(source, "exact", damaged):
-                if row is None:
-                    unreadable += 1
-                elif row.get("experiment") is not None:
-                    store.db.execute(
-                        "INSERT OR REPLACE INTO exact VALUES (?, ?, ?, ?, ?, ?)",
-                        [row.get(k) for k in ("experiment", "scenario", "scenario_config",
-                                              "arrivals", "exact_values", "seconds")],
-                    )  # fmt: skip
-                    store.db.commit()
-                    exact += 1
-    finally:
-        source.close()
-    return Salvage(trials, exact, unreadable)
-
-
-def _open(damaged: Path) -> sqlite3.Connection:
-    """`damaged` for reading only: with its WAL journal if it can, else as the file is."""
-    uri = damaged.resolve().as_uri()
-    error = None
-    for mode in ("mode=ro", "immutable=1"):
+    with tempfile.TemporaryDirectory(prefix="taskstream-salvage-") as work:
+        source = _open(damaged, Path(work))
         try:
-            source = sqlite3.connect(f"{uri}?{mode}", uri=True)
-            source.row_factory = sqlite3.Row
-            source.execute("SELECT name FROM sqlite_master").fetchall()
-            return source
-        except sqlite3.Error as err:
-            error = err
-    raise StoreError(
-        f"{damaged}: SQLite can read nothing of it ({error})",
-        "nothing was copied: run the experiment with a new --results file",
-    )
+            return _copy(source, damaged, out)
+        finally:
+            source.close()
+
+
+def _copy(source: sqlite3.Connection, damaged: Path, out: Path) -> Salvage:
+    trials = exact = 0
+    with ResultStore(out) as store:
+        for row in _rows(source, "trials", damaged):
+            if all(row.get(k) is not None for k in REQUIRED):
+                trials += store.add(row)
+        for row in _rows(source, "exact", damaged):
+            if row.get("experiment") is not None:
+                store.db.execute(
+                    "INSERT OR REPLACE INTO exact VALUES (?, ?, ?, ?, ?, ?)",
+                    [row.get(k) for k in ("experiment", "scenario", "scenario_config",
+                                          "arrivals", "exact_values", "seconds")],
+                )  # fmt: skip
+                store.db.commit()
+                exact += 1
+    held = _count(source, "trials")
+    return Salvage(trials, exact, None if held is None else max(0, held - trials))
+
+
+def _count(source: sqlite3.Connection, table: str) -> int | None:
+    """How many rows the table held, if its index (or the table) can still count them."""
+    try:
+        return source.execute(f"SELECT count(*) FROM {table}").fetchone()[0]
+    except sqlite3.Error:
+        return None
+
+
+def _open(damaged: Path, work: Path) -> sqlite3.Connection:
+    """A private copy of `damaged` (and its WAL journal), readable as far as it goes.
+
+    A file cut short still says in its header how many pages it had, and SQLite then
+    refuses all of it; the copy's header says nothing (zero: SQLite counts the pages
+    the file has) and its last page is filled out with zeros; the schema's pointers to
+    pages that are gone are not held against the pages that remain."""
+    copy = work / "copy.sqlite"
+    data = bytearray(damaged.read_bytes())
+    if len(data) >= 100 and data[:16] == b"SQLite format 3\x00":
+        data[28:32] = bytes(4)
+        size = int.from_bytes(data[16:18], "big")
+        size = 65536 if size == 1 else size
+        data += bytes(-len(data) % size)
+    copy.write_bytes(bytes(data))
+    wal = damaged.with_name(damaged.name + "-wal")
+    if wal.is_file():
+        shutil.copyfile(wal, work / "copy.sqlite-wal")
+    try:
+        source = sqlite3.connect(copy)
+        source.row_factory = sqlite3.Row
+        source.execute("PRAGMA writable_schema = ON")  # a table's pages gone: read the rest
+        source.execute("SELECT name FROM sqlite_master").fetchall()
+        return source
+    except sqlite3.Error as err:
+        raise StoreError(
+            f"{damaged}: SQLite can read nothing of it ({err})",
+            "nothing was copied: run the experiment with a new --results file",
+        ) from None
 
 
 def _rows(source: sqlite3.Connection, table: str, path: Path):
-    """Each row of `table` by row id, None for one that cannot be read."""
+    """Each row of `table` that can be read, by row id."""
     try:
         last = source.execute(f"SELECT max(rowid) FROM {table}").fetchone()[0] or 0
     except sqlite3.OperationalError as err:
@@ -91,7 +117,6 @@ def _rows(source: sqlite3.Connection, table: str, path: Path):
         try:
             row = source.execute(f"SELECT * FROM {table} WHERE rowid = ?", (rowid,)).fetchone()
         except sqlite3.DatabaseError:
-            yield None
             continue
         if row is not None:
             yield dict(row)

@@ -418,7 +418,8 @@ class ResultStore:
                 if self.db.execute(f"SELECT 1 FROM trials WHERE {where}", args).fetchone():
                     return 0
                 held = self.db.execute(
-                    f"SELECT r.* FROM claims c JOIN runs r ON r.id = c.run WHERE {where}",
+                    "SELECT r.* FROM claims c JOIN runs r ON r.id = c.run WHERE c.experiment = ? "
+                    "AND c.scenario = ? AND c.allocator = ? AND c.trial = ?",
                     args,
                 ).fetchone()
                 if held is not None and held["id"] != run and _alive(dict(held)):

@@ -120,6 +120,7 @@ def test_salvage_keeps_what_a_damaged_page_spares(clean, tmp_path):
     copied = salvage(db, tmp_path / "copy.sqlite")
     kept = _rows(tmp_path / "copy.sqlite")
     assert 0 < copied.trials == len(kept) < len(_rows(clean))
+    assert copied.unreadable == len(_rows(clean)) - len(kept)
     assert all(row in _rows(clean) for row in kept)
     with pytest.raises(StoreError, match="exists"):
         salvage(db, tmp_path / "copy.sqlite")
@@ -137,7 +138,7 @@ def _full(pages: int):
     return _create
 
 
-@pytest.mark.parametrize("pages", [1, 3])
+@pytest.mark.parametrize("pages", [0, 1])
 def test_a_full_disk_keeps_the_trials_before_and_resumes(
     small_file, clean, tmp_path, capsys, monkeypatch, pages
 ):
