@@ -261,15 +261,7 @@ def _env() -> dict:
     return env
 
 
-@pytest.fixture(scope="module")
-def slow_clean(tmp_path_factory) -> list[dict]:
-    """SLOW's rows, run without a fault."""
-    db = tmp_path_factory.mktemp("slow") / "clean.sqlite"
-    run_experiment(parse(SLOW), db, jobs=2, progress=False)
-    return _rows(db)
-
-
-def test_two_runs_on_one_file_run_each_trial_once(tmp_path, slow_clean):
+def test_two_runs_on_one_file_run_each_trial_once(tmp_path):
     file = tmp_path / "slow.toml"
     file.write_text(SLOW)
     db = tmp_path / "shared.sqlite"
@@ -291,7 +283,14 @@ def test_two_runs_on_one_file_run_each_trial_once(tmp_path, slow_clean):
     assert "another run (pid " in second.stdout and "this run ran and stored" in second.stdout
     rows = _rows(db)
     assert len({(r["scenario"], r["allocator"], r["trial"]) for r in rows}) == len(rows) == planned
-    assert rows == slow_clean
+    # the same trials without the waits: the same rows but for the options naming them
+    clean = tmp_path / "clean.sqlite"
+    run_experiment(parse(re.sub(r"delay = [0-9.]+", "delay = 0.0", SLOW)), clean, jobs=1,
+                   progress=False)  # fmt: skip
+    assert [r.pop("allocator_options") for r in rows] == 4 * ['{"delay": 0.2}'] + 4 * [
+        '{"delay": 0.25}'
+    ]
+    assert rows == [{k: v for k, v in r.items() if k != "allocator_options"} for r in _rows(clean)]
 
 
 def _count(db: Path) -> int:
@@ -311,20 +310,18 @@ def _workers(pid: int) -> list[int]:
 
 
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="finds the workers in /proc")
-def test_a_killed_worker_stops_the_run_in_one_line_and_it_resumes(tmp_path, slow_clean):
-    file = tmp_path / "slow.toml"
-    file.write_text(SLOW)
+def test_a_killed_worker_stops_the_run_in_one_line_and_it_resumes(small_file, clean, tmp_path):
     db = tmp_path / "r.sqlite"
-    command = [sys.executable, "-m", "taskstream.cli", "experiment", "run", str(file),
+    command = [sys.executable, "-m", "taskstream.cli", "experiment", "run", str(small_file),
                "--results", str(db), "--jobs", "2", "--quiet"]  # fmt: skip
     run = subprocess.Popen(command, env=_env(), cwd=tmp_path, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and run.poll() is None:
         workers = _workers(run.pid)
-        if workers and _count(db) >= 1:
+        if workers:  # still starting, or running its first trials
             os.kill(workers[0], 9)
             break
-        time.sleep(0.05)
+        time.sleep(0.02)
     _, err = run.communicate(timeout=120)
     assert run.returncode == 2, err
     err = err.strip()
@@ -333,4 +330,4 @@ def test_a_killed_worker_stops_the_run_in_one_line_and_it_resumes(tmp_path, slow
     done = subprocess.run(command, env=_env(), cwd=tmp_path, capture_output=True, text=True,
                           timeout=300)  # fmt: skip
     assert done.returncode == 0 and not done.stderr
-    assert _rows(db) == slow_clean
+    assert _rows(db) == _rows(clean)
