@@ -182,6 +182,29 @@ class Case:
         self.bad += _bad_message(err)
 
 
+def _has_rows(db: Path) -> bool:
+    try:
+        con = sqlite3.connect(f"{db.resolve().as_uri()}?mode=ro", uri=True)
+    except sqlite3.Error:
+        return False
+    try:
+        return con.execute("SELECT 1 FROM trials LIMIT 1").fetchone() is not None
+    except sqlite3.Error:
+        return False  # not made yet
+    finally:
+        con.close()
+
+
+def _first_row(proc: subprocess.Popen, db: Path, timeout: float = 300) -> float:
+    """When `db` first held a trial (or `proc` ended): the monotonic clock's time."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        if _has_rows(db):
+            break
+        time.sleep(0.02)
+    return time.monotonic()
+
+
 def _kill_after(proc: subprocess.Popen, delay: float, orphans: bool = False) -> bool:
     """kill -9 `proc` after `delay` s; whether it was still running. `orphans`: then
     also every process it had started (a local Ray's), which would outlive it."""
@@ -248,14 +271,18 @@ class Sweep:
         return Case(folder)
 
     def ref(self, name: str, backend: str = "local") -> dict:
-        """The rows of an uninterrupted run (timed, on each backend asked for)."""
+        """The rows of an uninterrupted run, timed on each backend asked for: until its
+        first row is stored, and from then to its end."""
         if name + backend not in self.seconds:
             case = self._case(f"reference-{name}-{backend}", 0)
             jobs = 1 if name == "learning" else 2
+            db = case.work / "r.sqlite"
             tic = time.monotonic()
-            case.run(_cli(*_run_args(self.files[name], case.work / "r.sqlite", jobs, backend)))
-            self.seconds[name + backend] = time.monotonic() - tic
-            self.reference.setdefault(name, _rows(case.work / "r.sqlite"))
+            proc = case.start(_cli(*_run_args(self.files[name], db, jobs, backend)))
+            first = _first_row(proc, db) - tic
+            case.finish(proc)
+            self.seconds[name + backend] = (first, time.monotonic() - tic - first)
+            self.reference.setdefault(name, _rows(db))
         return self.reference[name]
 
     def _outcome(self, case: Case, db: Path, before: dict, name: str) -> tuple[bool, int]:
@@ -273,7 +300,11 @@ class Sweep:
         db = case.work / "r.sqlite"
         jobs = 1 if name == "learning" else 2
         proc = case.start(_cli(*_run_args(self.files[name], db, jobs, backend)))
-        delay = self.rng.uniform(0.1, 1.0) * self.seconds[name + backend]
+        first, rest = self.seconds[name + backend]
+        if name == "learning":  # anywhere in learning (before the first row) or after
+            delay = self.rng.uniform(0.05, 1.0) * (first + rest)
+        else:  # anywhere from the first row stored to the end
+            delay = _first_row(proc, db) - time.monotonic() + self.rng.uniform(0, rest)
         if kind in ("kill-run", "kill-learning", "kill-ray-run"):
             landed = _kill_after(proc, delay, orphans=backend == "ray")
             proc.wait()
@@ -344,7 +375,7 @@ class Sweep:
         case = self._case(kind, i)
         folder = case.work / "stages"
         proc = case.start([*argv, "--checkpoint", str(folder)])
-        landed = _kill_after(proc, self.rng.uniform(0.1, 1.0) * self.seconds["bound"])
+        landed = _kill_after(proc, self.rng.uniform(0.05, 1.0) * self.seconds["bound"])
         proc.wait()
         done = case.run([*argv, "--checkpoint", str(folder)])
         try:
