@@ -8,6 +8,7 @@ file, and running the experiment on it runs the lost trials again.
 
 from __future__ import annotations
 
+import json
 import shutil
 import sqlite3
 import tempfile
@@ -16,8 +17,10 @@ from pathlib import Path
 
 from .store import COLUMNS, ResultStore, StoreError
 
-#: The columns a trial row cannot do without (NOT NULL in the store).
+#: The columns a trial row cannot do without (NOT NULL in the store), and its JSON ones.
 REQUIRED = tuple(name for name, kind in COLUMNS.items() if "NOT NULL" in kind)
+JSON_COLUMNS = ("allocator_options", "scenario_config", "human", "deliveries", "hidden_prior",
+                "true_type_belief")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -49,7 +52,7 @@ def _copy(source: sqlite3.Connection, damaged: Path, out: Path) -> Salvage:
     trials = exact = 0
     with ResultStore(out) as store:
         for row in _rows(source, "trials", damaged):
-            if all(row.get(k) is not None for k in REQUIRED):
+            if _whole(row):
                 trials += store.add(row)
         for row in _rows(source, "exact", damaged):
             if row.get("experiment") is not None:
@@ -62,6 +65,22 @@ def _copy(source: sqlite3.Connection, damaged: Path, out: Path) -> Salvage:
                 exact += 1
     held = _count(source, "trials")
     return Salvage(trials, exact, None if held is None else max(0, held - trials))
+
+
+def _whole(row: dict) -> bool:
+    """Whether a trial row read back is one the store wrote: every column it cannot do
+    without, no text run into zeros, its JSON columns JSON."""
+    if any(row.get(k) is None for k in REQUIRED):
+        return False
+    if any(isinstance(v, str) and "\x00" in v for v in row.values()):
+        return False
+    try:
+        for name in JSON_COLUMNS:
+            if row.get(name) is not None:
+                json.loads(row[name])
+    except ValueError:
+        return False
+    return True
 
 
 def _count(source: sqlite3.Connection, table: str) -> int | None:
@@ -77,7 +96,7 @@ def _open(damaged: Path, work: Path) -> sqlite3.Connection:
 
     A file cut short still says in its header how many pages it had, and SQLite then
     refuses all of it; the copy's header says nothing (zero: SQLite counts the pages
-    the file has) and its last page is filled out with zeros; the schema's pointers to
+    the file has) and a last page cut short is left out; the schema's pointers to
     pages that are gone are not held against the pages that remain."""
     copy = work / "copy.sqlite"
     data = bytearray(damaged.read_bytes())
@@ -85,7 +104,7 @@ def _open(damaged: Path, work: Path) -> sqlite3.Connection:
         data[28:32] = bytes(4)
         size = int.from_bytes(data[16:18], "big")
         size = 65536 if size == 1 else size
-        data += bytes(-len(data) % size)
+        del data[max(size, len(data) - len(data) % size) :]  # a page cut short is gone
     copy.write_bytes(bytes(data))
     wal = damaged.with_name(damaged.name + "-wal")
     if wal.is_file():
