@@ -301,7 +301,9 @@ class Sweep:
         jobs = 1 if name == "learning" else 2
         proc = case.start(_cli(*_run_args(self.files[name], db, jobs, backend)))
         first, rest = self.seconds[name + backend]
-        if name == "learning":  # anywhere in learning (before the first row) or after
+        if name == "learning" or kind == "kill-worker":
+            # anywhere in learning (before the first row) or after; a worker starting
+            # (its trials already given to it) or running trials
             delay = self.rng.uniform(0.05, 1.0) * (first + rest)
         else:  # anywhere from the first row stored to the end
             delay = _first_row(proc, db) - time.monotonic() + self.rng.uniform(0, rest)
