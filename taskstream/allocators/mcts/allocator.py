@@ -213,9 +213,7 @@ class MctsAllocator(SearchingAllocator):
         robot_seeks_box: bool = True,
         robot_fallback: str = "random_cell",
     ) -> None:
-        if iterations is None and time_limit is None:
-            iterations = 1000
-        self.settings = MctsConfig(
+        self.settings = self._config(
             rollout=rollout,
             iterations=iterations,
             time_limit=time_limit,
@@ -249,9 +247,14 @@ class MctsAllocator(SearchingAllocator):
         """Raise what building would, without compiling the search: an experiment file's
         check, so that a run's workers compile it beside other work, not its parent
         alone."""
+        cls._config(**options)
+
+    @staticmethod
+    def _config(**options) -> MctsConfig:
+        """The settings of these options; 1000 iterations when no budget is given."""
         if options.get("iterations") is None and options.get("time_limit") is None:
-            options = {**options, "iterations": 1000}
-        MctsConfig(**options)
+            options["iterations"] = 1000
+        return MctsConfig(**options)
 
     def _warm_up(self) -> None:
         """Compile (or load from Numba's cache) the search now, so that no decision's time
