@@ -26,8 +26,9 @@ MCTS searches and samples only legal actions.
 import numpy as np
 from numba import njit
 
-from .config import P_N, P_REST_LOCATION
-from .kernel import can_pickup, can_putdown
+from .config import P_N
+from .constants import step_constants
+from .kernel import can_pickup, can_putdown, rest_destination
 from .layout import BELT, HUMAN_HAS_BOX, HUMAN_POS, ROBOT_HAS_BOX, ROBOT_POS, STATE_SIZE
 
 #: Agent codes for `action_mask`.
@@ -47,8 +48,9 @@ def agent_place(s, agent):
 def is_useful(s, agent, action, p):
     """Whether `action` of `agent` in row `s` is in its mask (the rules above)."""
     n = np.int64(p[P_N])
-    stays_by_goto = p[P_REST_LOCATION] != 0  # a rest moves the agent (module docstring)
     pos, has_box = agent_place(s, agent)
+    # A goto to where the agent stands is its one way to stay there when a rest moves it.
+    stays_by_goto = rest_destination(pos, n, step_constants(p)) != pos
     if action < n:
         return pos != action or stays_by_goto
     if action == n:
