@@ -8,6 +8,7 @@ command line without touching the CLI.
 from __future__ import annotations
 
 import argparse
+import json
 import dataclasses
 import errno
 
@@ -70,6 +71,8 @@ def add_scenario_flags(parser: argparse.ArgumentParser) -> None:
             kind, metavar = _option_parser(None), "P|JSON"
         elif f.name == "human":
             kind, metavar = str, "MODEL|JSON"
+        elif f.name in ("human_traits", "robot_traits"):
+            kind, metavar = _json_list, "JSON"
         else:
             kind = _number_parser(int if f.type in ("int", int) else float)
             metavar = f.type.upper() if isinstance(f.type, str) else "X"
@@ -129,6 +132,18 @@ def _choice_parser(name: str):
 
     parse.__name__ = name
     return parse
+
+
+def _json_list(text: str):
+    """A list of tables given as JSON, such as '[{"lr_bias": 4}, {}]'."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise argparse.ArgumentTypeError(
+            f"got {text!r}: not JSON ({err.msg}); allowed: a list of tables such as "
+            "'[{\"lr_bias\": 4}, {}]'"
+        ) from None
+    return value
 
 
 def _option_parser(default):

@@ -44,6 +44,16 @@ from .slots import (  # noqa: F401
     P_TIREDNESS_COUNT,
     P_TIREDNESS_VALUES,
 )
+from .team import (
+    HUMAN_TRAITS,
+    ROBOT_TRAITS,
+    HumanTraits,
+    RobotTraits,
+    check_team_size,
+    frozen_tables,
+    resolve_traits,
+    team_block,
+)
 
 #: The belt is held as the bits of one int64, so it can be at most this long.
 MAX_BELT_LENGTH = 62
@@ -163,6 +173,19 @@ class ConveyorConfig:
         "The human's fatigue model: None or 'paper' for the paper's (the fields above), or a "
         "table {model = 'three_compartment', ...} (docs/scenarios.md, Human models).",
     )
+    # The team (docs/scenario.md, "A team"): the fields above are every agent's defaults.
+    humans: int = _setting(1, "Number of humans on the belt (1 to 4).")
+    robots: int = _setting(1, "Number of robots on the belt (1 to 4).")
+    human_traits: object = _setting(
+        (),
+        "Each human's own traits, one table a human in order, with keys among "
+        + ", ".join(HUMAN_TRAITS)
+        + " (a missing key or human takes the fields above).",
+    )
+    robot_traits: object = _setting(
+        (),
+        "Each robot's own traits, one table a robot in order, with the key robot_accuracy.",
+    )
 
     def __post_init__(self) -> None:
         _check_int("n", self.n, 1, MAX_BELT_LENGTH)
@@ -200,12 +223,81 @@ class ConveyorConfig:
                 raise ValueError(
                     f"{name}: got {value!r}; allowed: {', '.join(repr(c) for c in choices)}"
                 )
+        self._check_team()
         if self.resting == "at_rest_location" and self.rest_location != "shared":
             raise ValueError(
                 f"resting: got 'at_rest_location' with rest_location {self.rest_location!r}; "
                 "allowed: 'at_rest_location' only with rest_location = 'shared' (else no "
                 "step ends there and the human never recovers)"
             )
+
+    def _check_team(self) -> None:
+        """Check the team's size and each agent's traits; keep the tables as sorted
+        (trait, value) pairs of what differs from the scenario, so that equal teams
+        compare and hash equal."""
+        check_team_size(self.humans, self.robots)
+        if self.start == "belt_and_rest" and self.humans > self.n:
+            raise ValueError(
+                f"humans: got {self.humans} with start 'belt_and_rest' and n {self.n}; "
+                "allowed: at most n humans (human i starts at belt cell i)"
+            )
+        for name, count, traits in (
+            ("human_traits", self.humans, HUMAN_TRAITS),
+            ("robot_traits", self.robots, ROBOT_TRAITS),
+        ):
+            defaults = {t: getattr(self, t) for t in traits}
+            tables = getattr(self, name)
+            if isinstance(tables, tuple) and all(isinstance(t, tuple) for t in tables):
+                tables = tuple(dict(t) for t in tables)  # already kept as pairs
+            resolved = resolve_traits(name, tables, count, traits, defaults, self._check_trait)
+            kept = frozen_tables(resolved, defaults)
+            object.__setattr__(self, name, tuple(tuple(sorted(t.items())) for t in kept))
+
+    def _check_trait(self, label: str, trait: str, value, values: dict) -> None:
+        """One agent's trait, checked as the scenario's field of that name is."""
+        if trait == "lr_bias":
+            _check_int(label, value, 0, self.n - 1)
+        elif trait in ("human_follow_prob", "robot_accuracy"):
+            _check_real(label, value, 0.0, 1.0)
+        elif trait == "failure_divisor":
+            _check_real(label, value, values["max_tiredness"], None)
+            if value <= 0:
+                raise ValueError(
+                    f"{label}: got {value!r}; allowed: a number > 0 and >= max_tiredness"
+                )
+        else:
+            _check_real(label, value, 0.0, None)
+
+    @property
+    def is_pair(self) -> bool:
+        """One human and one robot: the paper's team."""
+        return self.humans == 1 and self.robots == 1
+
+    def human_of(self, i: int) -> HumanTraits:
+        """Human i's traits, its own where its table gives them, else the scenario's."""
+        values = {t: getattr(self, t) for t in HUMAN_TRAITS}
+        if i < len(self.human_traits):
+            values.update(dict(self.human_traits[i]))
+        return HumanTraits(**values)
+
+    def robot_of(self, j: int) -> RobotTraits:
+        """Robot j's traits, likewise."""
+        values = {t: getattr(self, t) for t in ROBOT_TRAITS}
+        if j < len(self.robot_traits):
+            values.update(dict(self.robot_traits[j]))
+        return RobotTraits(**values)
+
+    def team_block(self) -> np.ndarray:
+        """The team as the kernel reads it (`team.team_block`): its size, then every agent's
+        resolved traits."""
+        humans = [self.human_of(i) for i in range(self.humans)]
+        return team_block(humans, [self.robot_of(j) for j in range(self.robots)])
+
+    @property
+    def has_team_block(self) -> bool:
+        """Whether the parameter vector holds a team block: any team but the paper's pair
+        with the scenario's traits."""
+        return not self.is_pair or bool(self.human_traits or self.robot_traits)
 
     @classmethod
     def preset(cls, name: str, **fields) -> ConveyorConfig:
@@ -285,6 +377,13 @@ class ConveyorConfig:
         human = data.pop("human")
         if not isinstance(human, PaperHuman):
             data["human"] = human.to_spec()
+        for name in ("humans", "robots"):
+            if data[name] == 1:
+                del data[name]
+        for name in ("human_traits", "robot_traits"):
+            tables = data.pop(name)
+            if tables:
+                data[name] = [dict(t) for t in tables]
         return data
 
     def human_record(self) -> dict:
@@ -315,7 +414,7 @@ class ConveyorConfig:
         the length of the planner's per-step arrival table (0 unless it is a schedule;
         BURSTY_TABLE for the bursty model, flagged by P_ARRIVAL_STEPS = ARRIVAL_BURSTY,
         with its stationary rate at P_ARRIVAL), B the human model's block (0 for the
-        paper's; slots.py)."""
+        paper's; slots.py), then the team block if an agent has traits of its own."""
         if self.has_regime:
             table = self.planner_arrivals.planner_table()
             probs = np.array([self.planner_arrivals.long_run_rate()])
@@ -325,8 +424,13 @@ class ConveyorConfig:
             table = probs if len(probs) > 1 else probs[:0]
             steps = len(table)
         block = self.human.block()
-        p = np.empty(N_PARAMS + len(table) + len(block), dtype=np.float64)
-        p[N_PARAMS + len(table) :] = block
+        team = self.team_block() if self.has_team_block else ()
+        if len(team) and not block:
+            block = (float(self.human.CODE),)  # the paper's block, its code alone
+        team_at = N_PARAMS + len(table) + len(block)
+        p = np.empty(team_at + len(team), dtype=np.float64)
+        p[N_PARAMS + len(table) : team_at] = block
+        p[team_at:] = team
         p[P_N] = self.n
         p[P_LR_BIAS] = self.lr_bias
         p[P_ARRIVAL] = probs[0]

@@ -17,7 +17,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from .humans.base import model_code
+from .humans import linear, three_compartment
+from .humans.base import human_block, model_code
 from .slots import (
     P_ARRIVAL,
     P_ARRIVAL_STEPS,
@@ -65,13 +66,22 @@ StepConstants = namedtuple(
         "collision_to",
         "arrival_steps",
         "model",
+        "humans",
+        "robots",
+        "team_at",  # where the team block's traits start in p (0: the scenario's for all)
     ),
 )
+
+#: Entries a human and a robot take in the team block (team.HUMAN_TRAITS, ROBOT_TRAITS).
+HUMAN_ENTRIES = 6
+ROBOT_ENTRIES = 1
 
 
 @njit(cache=True, inline="always")
 def step_constants(p):
     """The `StepConstants` of the parameter vector `p`."""
+    team_size = team_block_start(p)
+    team_at = team_size + 2 if team_size > 0 else np.int64(0)
     return StepConstants(
         np.int64(p[P_N]),
         np.int64(p[P_LR_BIAS]),
@@ -93,4 +103,98 @@ def step_constants(p):
         np.int64(p[P_COLLISION_TO]),
         np.int64(p[P_ARRIVAL_STEPS]),
         model_code(p),
+        np.int64(p[team_size] if team_at > 0 else 1),
+        np.int64(p[team_size + 1] if team_at > 0 else 1),
+        team_at,
+    )
+
+
+@njit(cache=True, inline="always")
+def team_block_start(p):
+    """Where the team block starts in `p` (after the human model's block), or 0 if there
+    is none (one human and one robot with the scenario's traits)."""
+    start = human_block(p)
+    size = p.shape[0]
+    code = np.int64(p[min(start, size - 1)])
+    at = start + block_length(code)
+    if start >= size or at >= size:
+        return 0
+    return at
+
+
+@njit(cache=True, inline="always")
+def block_length(code):
+    """Entries of the human model's block with this code (the paper's: its code alone,
+    written only when a team block follows)."""
+    if code == three_compartment.CODE:
+        return three_compartment.BLOCK_LENGTH
+    if code == linear.CODE:
+        return linear.BLOCK_LENGTH
+    return 1
+
+
+@njit(cache=True, inline="always")
+def human_constants(p, k, i):
+    """`k` as human i sees it: its own traits from the team block where it has one (the
+    scenario's otherwise, `k` itself)."""
+    at = k.team_at + i * HUMAN_ENTRIES
+    if k.team_at == 0:
+        return k
+    return StepConstants(
+        k.n,
+        np.int64(p[at]),
+        k.p_arrival,
+        p[at + 2],
+        p[at + 1],
+        p[at + 3],
+        p[at + 4],
+        p[at + 5],
+        k.robot_accuracy,
+        k.step_cost,
+        k.delivery_reward,
+        k.rest_location,
+        k.resting,
+        k.tiredness_values,
+        k.tiredness_count,
+        k.human_failures,
+        k.robot_invalid,
+        k.collision_to,
+        k.arrival_steps,
+        k.model,
+        k.humans,
+        k.robots,
+        k.team_at,
+    )
+
+
+@njit(cache=True, inline="always")
+def robot_constants(p, k, j):
+    """`k` as robot j sees it, likewise."""
+    if k.team_at == 0:
+        return k
+    at = k.team_at + k.humans * HUMAN_ENTRIES + j * ROBOT_ENTRIES
+    return StepConstants(
+        k.n,
+        k.lr_bias,
+        k.p_arrival,
+        k.max_tiredness,
+        k.fatigue_rate,
+        k.rest_recovery,
+        k.failure_divisor,
+        k.human_follow,
+        p[at],
+        k.step_cost,
+        k.delivery_reward,
+        k.rest_location,
+        k.resting,
+        k.tiredness_values,
+        k.tiredness_count,
+        k.human_failures,
+        k.robot_invalid,
+        k.collision_to,
+        k.arrival_steps,
+        k.model,
+        k.humans,
+        k.robots,
+        k.team_at,
     )

@@ -30,28 +30,32 @@ from .config import (
     P_N,
     P_STEP_COST,
 )
-from .constants import step_constants
+from .constants import human_constants, step_constants
 from .humans.engine import human_after_with, human_fail_chance_with
 from .humans.paper import tiredness_after  # noqa: F401 (the paper's rule, long imported from here)
 from .layout import (
+    AT_ACTIVE,
+    AT_FATIGUED,
+    AT_HAS_BOX,
+    AT_POS,
+    AT_TIME_SINCE_REST,
+    AT_TIREDNESS,
     BELT,
     HUMAN_ACTIVE,
-    HUMAN_FATIGUED,
-    HUMAN_HAS_BOX,
     HUMAN_POS,
-    HUMAN_TIME_SINCE_REST,
-    MISSED,
     PACKED,
     REGIME,
-    ROBOT_HAS_BOX,
     ROBOT_POS,
     STATE_SIZE,
     TIME_STEP,
+    belt_column,
+    fractions_column,
     get_real,
-    get_tiredness,
+    human_column,
+    regime_column,
+    robot_column,
     row_equals,
     set_real,
-    set_tiredness,
 )
 
 # Bits of the event mask a step returns.
@@ -64,6 +68,19 @@ EV_ROBOT_PUTDOWN = 32
 EV_BOX_LOST = 64
 EV_ARRIVAL = 128
 EV_HUMAN_RESTED = 256
+#: A team's step (more than two agents) also sets, for agent a in the kernel's order
+#: (humans, then robots), the bits AG_* at EV_AGENT + EV_AGENT_BITS * a.
+EV_AGENT = 16
+EV_AGENT_BITS = 5
+AG_PICKUP = 0
+AG_PUTDOWN = 1
+AG_RESTED = 2
+AG_FAILED = 3
+AG_YIELDED = 4
+
+#: Bits an agent takes in a packed action or landing cell (`agent_value`).
+AGENT_BITS = 7
+AGENT_MASK = (1 << AGENT_BITS) - 1
 
 #: `arrival` argument meaning "draw it from the planner's model" (`planner_arrival_p`).
 ARRIVAL_RANDOM = -1
@@ -96,11 +113,17 @@ def rest_location(n):
 @njit(cache=True, inline="always")
 def can_fail(s, human_action, k):
     """Whether tiredness can make this human action fail."""
+    return can_fail_at(s, HUMAN_POS, human_action, k)
+
+
+@njit(cache=True, inline="always")
+def can_fail_at(s, column, human_action, k):
+    """`can_fail` for the human whose block starts at `column`."""
     # Arrays are read before the first branch: an inlined function that reads one after
     # a branch leaves reference-count updates that no pass removes (docs/performance.md).
     n = k.n
     text_rule = k.human_failures == 0
-    valid_putdown = can_putdown(s[HUMAN_POS], s[HUMAN_HAS_BOX], n)
+    valid_putdown = can_putdown(s[column + AT_POS], s[column + AT_HAS_BOX], n)
     if text_rule:
         return True  # the paper's text: every action
     # the paper's code: goto_i, goto_drop and a valid putdown; pickup and rest never fail.
@@ -115,9 +138,20 @@ def can_fail(s, human_action, k):
 def human_fail_prob(s, human_action, p, k):
     """Probability that the human's action has no effect this step (the human model's
     failure chance, for the actions that can fail)."""
-    fails = can_fail(s, human_action, k)
+    return human_fail_prob_at(s, HUMAN_POS, HUMAN_ACTIVE, human_action, p, k)
+
+
+@njit(cache=True, inline="always")
+def human_fail_prob_at(s, column, fractions, human_action, p, k):
+    """`human_fail_prob` for the human whose block starts at `column` and whose model
+    fractions at `fractions`, with its own constants `k` (`human_constants`)."""
+    fails = can_fail_at(s, column, human_action, k)
     chance = human_fail_chance_with(
-        get_tiredness(s), get_real(s, HUMAN_ACTIVE), get_real(s, HUMAN_FATIGUED), p, k
+        get_real(s, column + AT_TIREDNESS),
+        get_real(s, fractions + AT_ACTIVE),
+        get_real(s, fractions + AT_FATIGUED),
+        p,
+        k,
     )
     return chance if fails else 0.0
 
@@ -148,10 +182,28 @@ def robot_invalid_destination(pos, n, k):
 
 @njit(cache=True, inline="always")
 def collision_destination(n, k):
-    """Where a collision sends the robot."""
+    """Where a collision sends the robot (of a pair)."""
+    return yield_destination(n + 2, n, k)
+
+
+@njit(cache=True, inline="always")
+def yield_destination(home, n, k):
+    """Where a conflict sends the agent that yields, whose home is `home`."""
     if k.collision_to == 0:
-        return n + 2  # the paper's text: its home
+        return home  # the paper's text: its home
     return rest_location(n)  # the paper's code: the rest location
+
+
+@njit(cache=True, inline="always")
+def human_home(n, i):
+    """Human i's home: n + 1 for human_0 (the pair's), then after the rest location."""
+    return n + 1 if i == 0 else n + 3 + i
+
+
+@njit(cache=True, inline="always")
+def robot_home(n, humans, j):
+    """Robot j's home: n + 2 for robot_0 (the pair's), then after the humans' homes."""
+    return n + 2 if j == 0 else n + 2 + humans + j
 
 
 @njit(cache=True, inline="always")
@@ -249,10 +301,17 @@ def robot_tentative(s, robot_action, robot_dest, p):
 @njit(cache=True, inline="always")
 def robot_tentative_with(s, robot_action, robot_dest, k):
     """`robot_tentative` with the constants `k` of `p` read beforehand."""
+    return robot_tentative_at(s, ROBOT_POS, BELT, robot_action, robot_dest, k)
+
+
+@njit(cache=True, inline="always")
+def robot_tentative_at(s, column, belt_at, robot_action, robot_dest, k):
+    """`robot_tentative` for the robot whose block starts at `column` (the belt's column
+    `belt_at`)."""
     n = k.n
-    r_pos = s[ROBOT_POS]
-    r_box = s[ROBOT_HAS_BOX]
-    belt = s[BELT]
+    r_pos = s[column + AT_POS]
+    r_box = s[column + AT_HAS_BOX]
+    belt = s[belt_at]
     invalid_to = robot_invalid_destination(r_pos, n, k)
     rest_to = rest_destination(r_pos, n, k)
     r_new = r_pos
@@ -294,82 +353,156 @@ def apply_outcome(
 def apply_outcome_with(
     s, out, robot_action, human_action, human_failed, human_dest, robot_dest, arrival, p, k
 ):
-    """`apply_outcome` with `p`'s constants `k` read beforehand."""
+    """`apply_outcome` with `p`'s constants `k` read beforehand: a pair's outcomes packed
+    for the team's step (`apply_team_outcome_with`, human_0 then robot_0)."""
+    actions = np.int64(human_action) | (np.int64(robot_action) << AGENT_BITS)
+    dests = np.int64(human_dest) | (np.int64(robot_dest) << AGENT_BITS)
+    failed = np.int64(1) if human_failed else np.int64(0)
+    return apply_team_outcome_with(s, out, actions, failed, dests, arrival, p, k)
+
+
+@njit(cache=True, inline="always")
+def agent_value(packed, agent):
+    """Agent `agent`'s entry of a packed int64 (AGENT_BITS bits an agent, in the kernel's
+    order: humans, then robots)."""
+    return (packed >> (AGENT_BITS * agent)) & AGENT_MASK
+
+
+@njit(cache=True, inline="always")
+def apply_team_outcome_with(s, out, actions, failed, dests, arrival, p, k):
+    """Write into `out` the successor of `s` for the given outcomes; return the event mask
+    (docs/scenario.md, "A team": the step of any team, the pair's included).
+
+    `actions` and `dests` hold every agent's action and landing cell, packed
+    (`agent_value`: humans first, then robots, the priority order), `failed` a bit a
+    human. A landing cell matters only for a goto (a human's only if it did not fail).
+    `out` may be `s` itself: each agent's block is read before it is written, and no
+    agent reads another's.
+    """
     n = k.n
+    humans = k.humans
+    robots = k.robots
     drop = n
-    rest_at = rest_location(n)
     pickup = n
     goto_drop = n + 1
     putdown = n + 2
     rest = n + 3
+    team = humans + robots > 2
 
-    h_pos = s[HUMAN_POS]
-    h_box = s[HUMAN_HAS_BOX]
-    tired = get_tiredness(s)
-    active = get_real(s, HUMAN_ACTIVE)
-    fatigued = get_real(s, HUMAN_FATIGUED)
-    since_rest = s[HUMAN_TIME_SINCE_REST]
-    r_pos = s[ROBOT_POS]
-    r_box = s[ROBOT_HAS_BOX]
-    belt = s[BELT]
-    packed = s[PACKED]
-    missed = s[MISSED]
-    t = s[TIME_STEP] + 1
-    regime = s[REGIME]
-    # Every read of s and p that a branch below needs comes first (see `can_fail`).
-    h_rest_to = rest_destination(h_pos, n, k)
-    collision_to = collision_destination(n, k)
-    # 2. (read here) The robot's tentative outcome, from s alone.
-    r_new, r_picks, r_puts = robot_tentative_with(s, robot_action, robot_dest, k)
+    g = belt_column(humans, robots)
+    belt = s[g]
+    packed = s[g + 1]
+    missed = s[g + 2]
+    t = s[g + 3] + 1
+    regime = s[regime_column(humans, robots)]
 
     events = 0
     taken = np.int64(0)  # bit mask of cells picked up this step
-    # 1. The human's outcome, which takes precedence.
-    rest_took_effect = False
-    if human_failed:
-        events |= EV_HUMAN_FAILED
-    elif human_action < n:
-        h_pos = human_dest
-    elif human_action == goto_drop:
-        h_pos = drop
-    elif human_action == pickup:
-        if can_pickup(h_pos, h_box, belt, n):
+    # The cells and the drop-off taken by the agents resolved so far: only there can two
+    # agents meet (a home holds its owner alone, the rest location anyone).
+    occupied = np.int64(0)
+    # 1-3. Humans in priority order: the outcome, a conflict with those before, fatigue.
+    for i in range(humans):
+        column = human_column(humans, i)
+        fractions = fractions_column(humans, robots, i)
+        h_pos = s[column + AT_POS]
+        h_box = s[column + AT_HAS_BOX]
+        tired = get_real(s, column + AT_TIREDNESS)
+        since_rest = s[column + AT_TIME_SINCE_REST]
+        active = get_real(s, fractions + AT_ACTIVE)
+        fatigued = get_real(s, fractions + AT_FATIGUED)
+        hk = human_constants(p, k, i)
+        action = agent_value(actions, i)
+        h_rest_to = rest_destination(h_pos, n, k)
+        home_to = yield_destination(human_home(n, i), n, k)
+        agent_events = 0
+        rest_took_effect = False
+        picks = False
+        puts = False
+        if (failed >> i) & 1 == 1:
+            events |= EV_HUMAN_FAILED
+            agent_events |= 1 << AG_FAILED
+        elif action < n:
+            h_pos = agent_value(dests, i)
+        elif action == goto_drop:
+            h_pos = drop
+        elif action == pickup:
+            picks = can_pickup(h_pos, h_box, belt, n)
+        elif action == putdown:
+            puts = can_putdown(h_pos, h_box, n)
+        elif action == rest:
+            rest_took_effect = True
+            h_pos = h_rest_to
+        if h_pos <= drop and (occupied >> h_pos) & 1 == 1:
+            events |= EV_COLLISION  # it yields to a human before it
+            agent_events |= 1 << AG_YIELDED
+            h_pos = home_to
+            picks = False
+            puts = False
+        if h_pos <= drop:
+            occupied |= np.int64(1) << h_pos
+        if picks:
             h_box = 1
             taken |= np.int64(1) << h_pos
             events |= EV_HUMAN_PICKUP
-    elif human_action == putdown:
-        if can_putdown(h_pos, h_box, n):
+            agent_events |= 1 << AG_PICKUP
+        if puts:
             h_box = 0
             packed += 1
             events |= EV_HUMAN_PUTDOWN
-    elif human_action == rest:
-        rest_took_effect = True
-        h_pos = h_rest_to
-    # Fatigue: the human model's step, from the state before it.
-    resting = is_resting(rest_took_effect, h_pos, n, k)
-    tired, active, fatigued = human_after_with(tired, active, fatigued, since_rest, resting, p, k)
-    if resting:
-        events |= EV_HUMAN_RESTED
-        since_rest = 0
-    else:
-        since_rest += 1
+            agent_events |= 1 << AG_PUTDOWN
+        # Fatigue: the human model's step, from the state before it.
+        resting = is_resting(rest_took_effect, h_pos, n, k)
+        tired, active, fatigued = human_after_with(
+            tired, active, fatigued, since_rest, resting, p, hk
+        )
+        if resting:
+            events |= EV_HUMAN_RESTED
+            agent_events |= 1 << AG_RESTED
+            since_rest = 0
+        else:
+            since_rest += 1
+        out[column + AT_POS] = h_pos
+        out[column + AT_HAS_BOX] = h_box
+        set_real(out, column + AT_TIREDNESS, tired)
+        out[column + AT_TIME_SINCE_REST] = since_rest
+        set_real(out, fractions + AT_ACTIVE, active)
+        set_real(out, fractions + AT_FATIGUED, fatigued)
+        if team:
+            events |= agent_events << (EV_AGENT + EV_AGENT_BITS * i)
 
-    # 2. The robot's tentative outcome: r_new, r_picks and r_puts, read above.
-
-    # 3. Collision: only final positions count; both agents may share the rest location.
-    if r_new == h_pos and r_new != rest_at:
-        events |= EV_COLLISION
-        r_pos = collision_to
-    else:
-        r_pos = r_new
-        if r_picks:
-            r_box = 1
-            taken |= np.int64(1) << r_pos
-            events |= EV_ROBOT_PICKUP
-        if r_puts:
-            r_box = 0
-            packed += 1
-            events |= EV_ROBOT_PUTDOWN
+    # 2-3. Robots in priority order: the tentative outcome from s, then conflicts (only
+    # final locations count).
+    for j in range(robots):
+        column = robot_column(humans, j)
+        agent = humans + j
+        r_box = s[column + AT_HAS_BOX]
+        r_new, r_picks, r_puts = robot_tentative_at(
+            s, column, g, agent_value(actions, agent), agent_value(dests, agent), k
+        )
+        agent_events = 0
+        if r_new <= drop and (occupied >> r_new) & 1 == 1:
+            events |= EV_COLLISION
+            agent_events |= 1 << AG_YIELDED
+            r_pos = yield_destination(robot_home(n, humans, j), n, k)
+        else:
+            r_pos = r_new
+            if r_picks:
+                r_box = 1
+                taken |= np.int64(1) << r_pos
+                events |= EV_ROBOT_PICKUP
+                agent_events |= 1 << AG_PICKUP
+            if r_puts:
+                r_box = 0
+                packed += 1
+                events |= EV_ROBOT_PUTDOWN
+                agent_events |= 1 << AG_PUTDOWN
+        if r_pos <= drop:
+            occupied |= np.int64(1) << r_pos
+        out[column + AT_POS] = r_pos
+        out[column + AT_HAS_BOX] = r_box
+        if team:
+            events |= agent_events << (EV_AGENT + EV_AGENT_BITS * agent)
 
     # 4. The belt: picked boxes leave, the box at cell 0 falls off, all shift left.
     belt &= ~taken
@@ -382,19 +515,11 @@ def apply_outcome_with(
         events |= EV_ARRIVAL
 
     # 5. Counters.
-    out[HUMAN_POS] = h_pos
-    out[HUMAN_HAS_BOX] = h_box
-    set_tiredness(out, tired)
-    out[HUMAN_TIME_SINCE_REST] = since_rest
-    out[ROBOT_POS] = r_pos
-    out[ROBOT_HAS_BOX] = r_box
-    out[BELT] = belt
-    out[PACKED] = packed
-    out[MISSED] = missed
-    out[TIME_STEP] = t
-    out[REGIME] = regime  # the bursty model's switch is its own outcome (`switch_regime`)
-    set_real(out, HUMAN_ACTIVE, active)
-    set_real(out, HUMAN_FATIGUED, fatigued)
+    out[g] = belt
+    out[g + 1] = packed
+    out[g + 2] = missed
+    out[g + 3] = t
+    out[regime_column(humans, robots)] = regime  # switched by `switch_regime`
     return events
 
 

@@ -9,6 +9,12 @@ tree's preallocated [nodes, STATE_SIZE] table.
 
 Columns a scenario part adds go at the end, after TIME_STEP; a part that does not use
 them leaves them 0 (so 0.0 as floats), which is also their value at the start.
+
+A team of K humans and M robots (docs/scenario.md, "A team") has one block an agent:
+the humans' first four fields human by human, then the robots' two, then the belt,
+packed, missed and the time step, then each human's two model fractions, then the
+regime. The constants above are that layout for K = M = 1, so a pair's row is what it
+always was; the functions below give any team's columns, in compiled code and in Python.
 """
 
 import numpy as np
@@ -33,6 +39,54 @@ HUMAN_FATIGUED = 11
 # The bursty planner model (arrivals/bursty.py): the regime of the next step, 0 calm, 1 busy.
 REGIME = 12
 STATE_SIZE = 13
+
+#: Fields of a human's block and of a robot's, from the block's first column.
+HUMAN_FIELDS = 4
+ROBOT_FIELDS = 2
+#: Offsets within a block: position and holds-a-box for both; a human's tiredness (float64
+#: bits) and count since rest; then, in the humans' second group, the two model fractions.
+AT_POS = 0
+AT_HAS_BOX = 1
+AT_TIREDNESS = 2
+AT_TIME_SINCE_REST = 3
+AT_ACTIVE = 0
+AT_FATIGUED = 1
+FRACTION_FIELDS = 2
+
+
+@njit(cache=True, inline="always")
+def human_column(humans, i):
+    """The first column of human i's block (its position)."""
+    return HUMAN_FIELDS * i
+
+
+@njit(cache=True, inline="always")
+def robot_column(humans, j):
+    """The first column of robot j's block."""
+    return HUMAN_FIELDS * humans + ROBOT_FIELDS * j
+
+
+@njit(cache=True, inline="always")
+def belt_column(humans, robots):
+    """The belt's column; packed, missed and the time step follow it."""
+    return HUMAN_FIELDS * humans + ROBOT_FIELDS * robots
+
+
+@njit(cache=True, inline="always")
+def fractions_column(humans, robots, i):
+    """The first of human i's two model fractions (active, then fatigued)."""
+    return belt_column(humans, robots) + 4 + FRACTION_FIELDS * i
+
+
+@njit(cache=True, inline="always")
+def regime_column(humans, robots):
+    return belt_column(humans, robots) + 4 + FRACTION_FIELDS * humans
+
+
+@njit(cache=True, inline="always")
+def state_size(humans, robots):
+    """Columns of a team's row (STATE_SIZE for a pair)."""
+    return regime_column(humans, robots) + 1
 
 
 @intrinsic

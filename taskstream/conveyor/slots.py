@@ -6,12 +6,16 @@ configuration. `config` re-exports every name.
 
 The vector is laid out as
 
-    [ the N_PARAMS fixed slots | the planner's arrival table (L) | the human model's block ]
+    [ the N_PARAMS fixed slots | the planner's arrival table (L) | the human model's block
+      | the team block ]
 
 The arrival table is there only when the planner believes a schedule (L > 0) or the
 bursty process (P_ARRIVAL_STEPS = ARRIVAL_BURSTY: the table is its four parameters); the
-human block only for a model other than the paper's (`humans.base.human_block`): the
-default configuration's vector is the N_PARAMS fixed slots alone, as it always was.
+human block only for a model other than the paper's (`humans.base.human_block`), or
+when a team block follows it (the paper's block is then its code alone); the team block
+[humans, robots, every agent's traits] only for a team other than one human and one
+robot with the scenario's traits (`constants.team_block_start`): the default
+configuration's vector is the N_PARAMS fixed slots alone, as it always was.
 """
 
 P_N = 0

@@ -16,6 +16,8 @@ from .base import HUMANS, check_number, parameter
 
 CODE = 2
 _RATE, _RECOVERY = range(2)
+#: Entries of the block: the code, then the parameters above.
+BLOCK_LENGTH = 3
 
 
 @HUMANS.register("linear")

@@ -38,6 +38,8 @@ from .base import HUMANS, check_number, parameter
 CODE = 1
 # The block's parameters, after the code.
 _F, _R, _REST_FACTOR, _LOAD, _STEP_SECONDS, _SUBSTEPS, _GAIN = range(7)
+#: Entries of the block: the code, then the parameters above.
+BLOCK_LENGTH = 8
 
 
 @HUMANS.register("three_compartment")
