@@ -13,6 +13,10 @@ n + 1, robot_0's home n + 2, the rest location n + 3, the homes of human_1 .. hu
 at n + 4 .., then those of robot_1 .. robot_{M-1}. A joint action lists the robots'
 actions first, then the humans' (goto_i = i, pickup = n, goto_drop = n + 1,
 putdown = n + 2, rest = n + 3).
+
+`team_transitions` gives a step's exact distribution, `team_sample` one step from its
+2K + M + 1 uniforms (the section's "Draws"), `from_pair` / `to_pair` convert a pair's
+`ConveyorState` for K = M = 1.
 """
 
 from __future__ import annotations
@@ -361,3 +365,53 @@ def to_pair(state: TeamState, n: int) -> ConveyorState:
         missed=state.missed,
         time_step=state.time_step,
     )
+
+
+# --- one sampled step, draw for draw --------------------------------------------------
+
+
+def _first_cell(outcomes, u: float) -> _Outcome:
+    """The first outcome, in order of location, at which the running sum of the
+    probabilities exceeds the uniform `u`."""
+    total = 0.0
+    ordered = sorted(outcomes, key=lambda po: po[1].pos)
+    for p, out in ordered:
+        total += float(p)
+        if u < total:
+            return out
+    return ordered[-1][1]  # a sum rounded just below 1
+
+
+def team_sample(
+    cfg: TeamConfig, state: TeamState, joint_action, uniforms, arrival: int | None = None
+) -> tuple[TeamState, tuple[bool, ...]]:
+    """(next state, yielded) of one step from its 2K + M + 1 uniforms: each human's failure
+    and landing uniforms in order, then each robot's landing uniform, then the arrival's."""
+    n, rules = cfg.n, cfg.scenario
+    robot_actions, human_actions = _split(cfg, joint_action)
+    u = list(uniforms)
+    if len(u) != 2 * cfg.n_humans + cfg.n_robots + 1:
+        raise ValueError(
+            f"{len(u)} uniforms; a step of this team takes {2 * cfg.n_humans + cfg.n_robots + 1}"
+        )
+    outs = []
+    for i, action in enumerate(human_actions):
+        own, h = cfg.humans[i], state.humans[i]
+        pair = ConveyorState(
+            belt=state.belt,
+            human=HumanState(_pair_word(h.pos, n), h.has_box, h.tiredness, h.time_since_rest),
+        )
+        can_fail = reference._human_can_fail(own, pair, action)
+        if can_fail and u[2 * i] < h.tiredness / own.failure_divisor:
+            outs.append(_Outcome(h.pos, h.has_box, failed=True))
+            continue
+        where = reference.REST if own.rest_location == "shared" else pair.human.pos
+        acting = reference._human_step(own, pair, action, can_fail=False, rest_to=where)
+        home = human_home(n, i)
+        acting = [(p, replace(o, pos=_team_loc(o.pos, n, home))) for p, o in acting]
+        outs.append(_first_cell(acting, u[2 * i + 1]))
+    for j, action in enumerate(robot_actions):
+        outs.append(_first_cell(robot_tentative(cfg, state, j, action), u[2 * cfg.n_humans + j]))
+    finals, yielded = _resolve(cfg, state, outs)
+    box = int(u[-1] < rules.p_arrival) if arrival is None else arrival
+    return _next(cfg, state, finals, box), yielded

@@ -10,6 +10,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
+from scipy.stats import chisquare
 
 from taskstream.conveyor import ConveyorConfig, ConveyorModel
 from tests.reference_team import (
@@ -22,6 +23,7 @@ from tests.reference_team import (
     rest,
     robot_home,
     team_events,
+    team_sample,
     team_start,
     team_transitions,
     to_pair,
@@ -94,9 +96,10 @@ PAIRS = [
 
 @pytest.mark.parametrize(("rules", "n", "variant"), PAIRS)
 def test_one_and_one_is_the_pair(rules, n, variant):
-    """Every joint action of six sampled reachable states: the same next states, with the
-    same probabilities and rewards, as `ConveyorModel.transitions` (the traits given per
-    agent in the team, as the scenario's fields in the pair)."""
+    """Every joint action of six sampled reachable states: the very same next states (the
+    tiredness bit for bit), probabilities within TOL and the same rewards as
+    `ConveyorModel.transitions` (the traits given per agent in the team, as the scenario's
+    fields in the pair)."""
     scenario = ConveyorConfig.preset(rules, n=n)
     human, robot = {}, {}
     if variant == "lr_bias":
@@ -116,7 +119,28 @@ def test_one_and_one_is_the_pair(rules, n, variant):
         for ra in range(n + 4):
             for ha in range(n + 4):
                 kernel = {from_pair(s, n): (p, r) for p, s, r in model.transitions(pair, ra, ha)}
-                assert_same(kernel, team_transitions(cfg, state, (ra, ha)))
+                team = team_transitions(cfg, state, (ra, ha))
+                assert set(kernel) == set(team), (state, ra, ha)  # tiredness to the bit
+                for s, (p, r) in team.items():
+                    assert abs(kernel[s][0] - float(p)) <= TOL and kernel[s][1] == r, (s, ra, ha)
+
+
+@pytest.mark.parametrize("rules", ["spec", "boxpusher"])
+def test_one_and_one_draws_as_the_pair(rules):
+    """The same four uniforms a step give the pair's sampled step (`ConveyorModel.step`)."""
+    n = 4
+    scenario = ConveyorConfig.preset(rules, n=n, lr_bias=2)
+    cfg, model = TeamConfig(scenario), ConveyorModel(scenario)
+    pair_rng, team_rng = np.random.default_rng(11), np.random.default_rng(11)  # the same draws
+    pick = np.random.default_rng(12)
+    state = team_start(cfg)
+    for t in range(400):
+        ra, ha = (int(a) for a in pick.integers(n + 4, size=2))
+        paired, _, _ = model.step(to_pair(state, n), ra, ha, pair_rng)
+        state, _ = team_sample(cfg, state, (ra, ha), team_rng.random(4))
+        assert from_pair(paired, n) == state, (t, ra, ha)
+        if t % 40 == 39:
+            state = team_start(cfg)
 
 
 # --- (2) a team: properties the rules imply -------------------------------------------
@@ -163,6 +187,29 @@ def test_team_properties(rules, k, m):
                 assert nxt.boxes() - nxt.belt[n - 1] == state.boxes()
                 assert nxt.time_step == state.time_step + 1
                 assert dist[nxt][1] == -1.0 + 10.0 * nxt.packed / nxt.time_step
+
+
+@pytest.mark.parametrize("rules", ["spec", "boxpusher"])
+def test_the_draws_follow_the_distribution(rules):
+    """2K + M + 1 uniforms a step: the sampled next states are the distribution's, at its
+    frequencies (a chi-square test of 3,000 draws, the rarest states pooled)."""
+    cfg = _team(rules, 2, 2)
+    rng = np.random.default_rng(3)
+    state = play(cfg, rng, steps=8, every=8)[0]
+    joint = (1, 2, 2, 1)  # robots to cells 1 and 2, humans to cells 2 and 1
+    dist = {s: float(p) for s, (p, _) in team_transitions(cfg, state, joint).items()}
+    draws = 3000
+    counts: dict = {}
+    for _ in range(draws):
+        nxt, _ = team_sample(cfg, state, joint, rng.random(2 * 2 + 2 + 1))
+        assert nxt in dist
+        counts[nxt] = counts.get(nxt, 0) + 1
+    common = [s for s, p in dist.items() if p * draws >= 5]
+    seen = [counts.get(s, 0) for s in common]
+    expected = [dist[s] * draws for s in common]
+    seen.append(draws - sum(seen))
+    expected.append(draws - sum(expected))
+    assert chisquare(seen, expected).pvalue > 1e-3
 
 
 def test_the_start():
