@@ -23,7 +23,11 @@ Each line is `key  sha256[:16]  summary`, sorted; `--compare` exits 1 listing ev
 whose hash differs, is missing or is new. Nothing here reads the clock into a figure:
 two runs print the same lines. The lookahead's learnt tables are not read from or kept
 in the disk cache (TASKSTREAM_CACHE=off for this process), so each run learns anew.
-About 3 minutes on one core once compiled; the first run compiles for longer.
+About 2 minutes on one core once compiled (`--quick` a little less); the first run
+compiles for about 8 more. After editing compiled code, delete the numba caches under
+taskstream/ first (`find taskstream -name '*.nb[ic]' -delete`): numba does not notice an
+edit to a function that a cached one calls from another file (the script warns when a
+cache is older than the newest compiled source).
 """
 
 from __future__ import annotations
@@ -60,6 +64,22 @@ HIDDEN_BUDGET = {"iterations": 200}
 #: The hidden human's prior: the bias over every cell and three fatigue rates.
 HIDDEN_TABLE = {"lr_bias": "cells", "fatigue_rate": [0.1, 0.2, 0.4]}
 HIDDEN_HORIZON = 5
+#: The kernel's other columns, on the default rules otherwise: the other human models
+#: (muscle fractions in the state) and a bursty planner model (the regime in the state).
+VARIANTS = {
+    "human-three-compartment": {"human": {"model": "three_compartment"}},
+    "human-linear": {"human": {"model": "linear", "rate": 0.75, "recovery": 2.0}},
+    "planner-bursty": {
+        "planner_arrivals": {
+            "process": "bursty",
+            "calm": 0.4,
+            "busy": 1.0,
+            "to_busy": 0.2,
+            "to_calm": 0.1,
+        }
+    },
+}
+VARIANT_SIZE = 4
 
 
 class Digest:
@@ -119,12 +139,15 @@ def _config(scenario: str, n: int, **fields):
     return ConveyorConfig.preset(scenario, n=n, **fields)
 
 
-def _refusal(err: Exception) -> str:
-    return f"refused: {type(err).__name__}: {str(err).splitlines()[0][:90]}"
+def _refused(fp: Fingerprint, key: str, err: Exception) -> None:
+    """Record that `key` refused: the whole message hashed, its start shown."""
+    kind = type(err).__name__
+    summary = f"refused: {kind}: {str(err).splitlines()[0][:120]}"
+    fp.add(key, Digest().text(kind).text(str(err)), summary)
 
 
 # --- the kernel ---------------------------------------------------------------------------
-def kernel_keys(fp: Fingerprint, prefix: str, model) -> None:
+def kernel_keys(fp: Fingerprint, prefix: str, model, arrivals) -> None:
     """Seeded trajectories of the random and the heuristic allocators (the heuristic's
     carry, deliver and tire), then every joint action's exact step distribution in a
     handful of the states they visited."""
@@ -135,7 +158,7 @@ def kernel_keys(fp: Fingerprint, prefix: str, model) -> None:
         rows, states, totals, visited[name] = Digest(), Digest(), [], []
         for seed in KERNEL_SEEDS:
             allocator = ts.make_allocator(name, model, seed=seed)
-            record = ts.run_episode(model, allocator, "bernoulli", seed=seed, trace=True)
+            record = ts.run_episode(model, allocator, arrivals, seed=seed, trace=True)
             for step in record.trace:
                 rows.ints(model.encode(step.state)).ints(model.encode(step.next_state))
                 joint = [
@@ -178,13 +201,15 @@ def kernel_keys(fp: Fingerprint, prefix: str, model) -> None:
 
 
 # --- the allocators -----------------------------------------------------------------------
-def _play(model, allocator, digest: Digest, prior=None) -> tuple[float, float]:
+def _play(
+    model, allocator, digest: Digest, prior=None, arrivals="bernoulli"
+) -> tuple[float, float]:
     """Two seeded trials of `allocator`, hashed into `digest`: (mean reward, mean packed)."""
     import taskstream as ts
 
     rewards, packed = [], []
     for seed in TRIAL_SEEDS:
-        record = ts.run_episode(model, allocator, "bernoulli", seed=seed, trace=True, prior=prior)
+        record = ts.run_episode(model, allocator, arrivals, seed=seed, trace=True, prior=prior)
         for step in record.trace:
             digest.text(f"{step.robot_action},{step.human_action}").floats([step.reward])
         metrics = record.metrics()
@@ -197,7 +222,7 @@ def _play(model, allocator, digest: Digest, prior=None) -> tuple[float, float]:
     return float(np.mean(rewards)), float(np.mean(packed))
 
 
-def allocator_keys(fp: Fingerprint, prefix: str, model, scenario: str) -> None:
+def allocator_keys(fp: Fingerprint, prefix: str, model, scenario: str, arrivals) -> None:
     """Every registered allocator on its fixed budget, with the scenario's preset where
     it has one; an allocator that refuses (the hidden human's, or the optimum over its
     memory budget) is recorded with its refusal."""
@@ -215,17 +240,20 @@ def allocator_keys(fp: Fingerprint, prefix: str, model, scenario: str) -> None:
                 name, model, seed=0, preset=preset, **BUDGETS.get(name, {})
             )
         except (ValueError, MemoryError) as err:
-            fp.add(key, Digest().text(_refusal(err)), _refusal(err))
+            _refused(fp, key, err)
             continue
         try:
             digest = Digest()
-            reward, packed = _play(model, allocator, digest)
+            reward, packed = _play(model, allocator, digest, arrivals=arrivals)
             fp.add(key, digest, f"mean reward {reward:.6f}, packed {packed:.2f}")
             if name == "lookahead":
                 values = Digest()
                 for table in allocator.values:
                     values.text(str(table.dtype)).ints(table.shape)
-                    values.floats(table) if table.dtype.kind == "f" else values.ints(table)
+                    if table.dtype.kind == "f":
+                        values.floats(table)
+                    else:
+                        values.ints(table)
                 fp.add(
                     f"{key}-values", values, f"learnt tables {[t.shape for t in allocator.values]}"
                 )
@@ -285,7 +313,7 @@ def hidden_keys(fp: Fingerprint, scenario: str) -> None:
         prior = TraitPrior.from_table(HIDDEN_TABLE, short)
         solution = solve_hidden(short, prior)
     except ValueError as err:
-        fp.add(f"{prefix}/pomdp-h{HIDDEN_HORIZON}", Digest().text(_refusal(err)), _refusal(err))
+        _refused(fp, f"{prefix}/pomdp-h{HIDDEN_HORIZON}", err)
     else:
         digest = Digest().floats([solution.value]).ints(solution.stage_sizes)
         for keys, policy in zip(solution.keys, solution.policy, strict=True):
@@ -309,7 +337,7 @@ def hidden_keys(fp: Fingerprint, scenario: str) -> None:
     try:
         prior = TraitPrior.from_table(HIDDEN_TABLE, config)
     except ValueError as err:
-        fp.add(f"{prefix}/prior", Digest().text(_refusal(err)), _refusal(err))
+        _refused(fp, f"{prefix}/prior", err)
         return
     _, truth = prior.draw(config, np.random.default_rng(5))
     base, model = ts.ConveyorModel(config), ts.ConveyorModel(truth)
@@ -318,7 +346,7 @@ def hidden_keys(fp: Fingerprint, scenario: str) -> None:
         try:
             allocator = ts.make_allocator(name, base, seed=0, prior=prior, **HIDDEN_BUDGET)
         except ValueError as err:
-            fp.add(key, Digest().text(_refusal(err)), _refusal(err))
+            _refused(fp, key, err)
             continue
         try:
             digest = Digest()
@@ -329,24 +357,40 @@ def hidden_keys(fp: Fingerprint, scenario: str) -> None:
 
 
 # --- the run ------------------------------------------------------------------------------
-def fingerprint(sizes, progress) -> Fingerprint:
+def _arrivals(config):
+    """What the trials draw from: the bursty process itself where the planners model it
+    (so the regime column moves), else Bernoulli(p_arrival)."""
+    return config.planner_arrivals if config.has_regime else "bernoulli"
+
+
+def _cell(fp: Fingerprint, prefix: str, config, scenario: str, exact: bool, progress) -> None:
     import taskstream as ts
 
+    model = ts.ConveyorModel(config)
+    progress(f"{prefix}: kernel")
+    kernel_keys(fp, prefix, model, _arrivals(config))
+    progress(f"{prefix}: allocators")
+    allocator_keys(fp, prefix, model, scenario, _arrivals(config))
+    if exact:
+        progress(f"{prefix}: exact")
+        try:
+            exact_keys(fp, prefix, config, scenario)
+        except ValueError as err:
+            _refused(fp, f"{prefix}/exact", err)
+
+
+def fingerprint(sizes, progress) -> Fingerprint:
     fp = Fingerprint()
     for scenario in SCENARIOS:
         for n in sizes:
-            prefix = f"{scenario}/n{n}"
-            config = _config(scenario, n)
-            model = ts.ConveyorModel(config)
-            progress(f"{prefix}: kernel")
-            kernel_keys(fp, prefix, model)
-            progress(f"{prefix}: allocators")
-            allocator_keys(fp, prefix, model, scenario)
-            if n in EXACT_SIZES:
-                progress(f"{prefix}: exact")
-                exact_keys(fp, prefix, config, scenario)
+            _cell(
+                fp, f"{scenario}/n{n}", _config(scenario, n), scenario, n in EXACT_SIZES, progress
+            )
         progress(f"{scenario}: hidden")
         hidden_keys(fp, scenario)
+    for name, fields in VARIANTS.items():
+        config = _config("spec", VARIANT_SIZE, **fields)
+        _cell(fp, f"{name}/n{VARIANT_SIZE}", config, "spec", True, progress)
     return fp
 
 
@@ -364,6 +408,23 @@ def compare(fp: Fingerprint, saved: dict) -> list[str]:
                 f"differs  {key}  (was {old[key]['summary']}; now {fp.entries[key]['summary']})"
             )
     return problems
+
+
+def stale_caches() -> list[Path]:
+    """Numba's cache indexes under the package older than its newest compiled source: numba
+    checks a cached function against its own file only, so after an edit to a compiled
+    function that another file's cached function calls, the caller's cache is stale and a
+    comparison would run yesterday's code."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return []
+    import taskstream
+
+    root = Path(taskstream.__file__).resolve().parent
+    compiled = [f for f in root.rglob("*.py") if "njit" in f.read_text(errors="ignore")]
+    if not compiled:
+        return []
+    newest = max(f.stat().st_mtime for f in compiled)
+    return sorted(f for f in root.rglob("*.nbi") if f.stat().st_mtime < newest)
 
 
 def _commit() -> str:
@@ -396,6 +457,14 @@ def main(argv=None) -> int:
         if args.verbose:
             print(f"[{time.perf_counter() - tic:7.1f} s] {what}", file=sys.stderr, flush=True)
 
+    stale = stale_caches()
+    if stale:
+        print(
+            f"note: {len(stale)} numba cache index(es) under taskstream/ are older than the "
+            "newest compiled source; if compiled code changed, delete the caches first "
+            "(find taskstream -name '*.nb[ic]' -delete), else the old code may run",
+            file=sys.stderr,
+        )
     fp = fingerprint(sizes, progress)
     seconds = time.perf_counter() - tic
     print("\n".join(fp.lines()))
