@@ -17,12 +17,16 @@ rewards and metrics; an allocator that refuses the configuration is recorded wit
 refusal); and at n = 3 and 5 the exact figures (V*, its policy, the exact values of
 random, greedy and heuristic, the clairvoyant bound by both solvers). The hidden human at
 n = 3: the POMDP optimum on a short horizon, the belief planners' trials and the exact
-posterior of the true type along them.
+posterior of the true type along them. And, at n = 4 on the default rules otherwise, the
+same for the state's other columns: the two other human models and a bursty planner.
 
 Each line is `key  sha256[:16]  summary`, sorted; `--compare` exits 1 listing every key
-whose hash differs, is missing or is new. Nothing here reads the clock into a figure:
-two runs print the same lines. The lookahead's learnt tables are not read from or kept
-in the disk cache (TASKSTREAM_CACHE=off for this process), so each run learns anew.
+whose hash differs, is missing or is new (a `--quick` run compares its own n only). The
+summaries round; the hashes take every bit (a relative change of 1e-12 in the human's
+failure chance moves every exact key while no summary changes). Nothing here reads the
+clock into a figure: two runs print the same lines. The lookahead's learnt tables are
+not read from or kept in the disk cache (TASKSTREAM_CACHE=off for this process), so each
+run learns anew.
 About 2 minutes on one core once compiled (`--quick` a little less); the first run
 compiles for about 8 more. After editing compiled code, delete the numba caches under
 taskstream/ first (`find taskstream -name '*.nb[ic]' -delete`): numba does not notice an
@@ -394,9 +398,11 @@ def fingerprint(sizes, progress) -> Fingerprint:
     return fp
 
 
-def compare(fp: Fingerprint, saved: dict) -> list[str]:
-    """One line per key that differs, is missing here or is new here."""
-    old = saved["entries"]
+def compare(fp: Fingerprint, saved: dict, sizes) -> list[str]:
+    """One line per key that differs, is missing here or is new here; the saved keys of
+    belt lengths this run left out (a `--quick` run against a full one) are skipped."""
+    skipped = {f"n{n}" for n in saved.get("sizes", [])} - {f"n{n}" for n in sizes}
+    old = {k: v for k, v in saved["entries"].items() if k.split("/")[1] not in skipped}
     problems = []
     for key in sorted(set(old) | set(fp.entries)):
         if key not in fp.entries:
@@ -480,11 +486,11 @@ def main(argv=None) -> int:
     if saved is not None:
         if saved.get("sizes") != list(sizes):
             print(
-                f"note: the saved fingerprint has sizes {saved.get('sizes')}, this run "
-                f"{list(sizes)}: keys of the other sizes show as missing or new",
+                f"note: the saved fingerprint has n = {saved.get('sizes')}, this run "
+                f"{list(sizes)}: only the n of both are compared",
                 file=sys.stderr,
             )
-        problems = compare(fp, saved)
+        problems = compare(fp, saved, sizes)
         print(
             f"\ncompared with {args.compare} (commit {saved.get('commit', '?')[:12]}): "
             + (f"{len(problems)} key(s) differ" if problems else "every key the same")
