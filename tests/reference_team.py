@@ -40,7 +40,6 @@ HUMAN_TRAITS = (
 )
 ROBOT_TRAITS = ("robot_accuracy",)
 MAX_AGENTS = 4
-MAX_LOCATIONS = 64
 
 
 # --- locations ------------------------------------------------------------------------
@@ -83,8 +82,6 @@ class TeamConfig:
         k, m, n = len(self.human_traits), len(self.robot_traits), self.scenario.n
         if not (1 <= k <= MAX_AGENTS and 1 <= m <= MAX_AGENTS):
             raise ValueError(f"humans {k}, robots {m}: each must be 1 .. {MAX_AGENTS}")
-        if n + k + m + 2 > MAX_LOCATIONS:
-            raise ValueError(f"n + K + M + 2 = {n + k + m + 2} locations; at most {MAX_LOCATIONS}")
         if self.scenario.start == "belt_and_rest" and k > n:
             raise ValueError(f"start 'belt_and_rest' puts human_i at cell i: needs K <= n, got {k}")
         if not isinstance(self.scenario.human, PaperHuman):

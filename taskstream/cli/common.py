@@ -8,9 +8,9 @@ command line without touching the CLI.
 from __future__ import annotations
 
 import argparse
-import json
 import dataclasses
 import errno
+import json
 
 from ..allocators import (
     allocator_option_help,

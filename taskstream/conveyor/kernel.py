@@ -30,7 +30,7 @@ from .config import (
     P_N,
     P_STEP_COST,
 )
-from .constants import human_constants, step_constants
+from .constants import human_constants, robot_constants, step_constants
 from .humans.engine import human_after_with, human_fail_chance_with
 from .humans.paper import tiredness_after  # noqa: F401 (the paper's rule, long imported from here)
 from .layout import (
@@ -263,8 +263,9 @@ def planner_arrival_p_with(s, p, k):
     """`planner_arrival_p` with `p`'s constants `k` read beforehand."""
     steps = k.arrival_steps
     rate = k.p_arrival
-    regime = s[REGIME]
-    t = s[TIME_STEP]
+    g = belt_column(k.humans, k.robots)
+    regime = s[regime_column(k.humans, k.robots)]
+    t = s[g + 3]  # the time step
     # Read before branching (see `can_fail`); with steps 0 the slot read is a fixed one.
     entry = regime if steps == ARRIVAL_BURSTY else min(t, steps - 1)
     table_rate = p[P_ARRIVAL_TABLE + entry]
@@ -278,7 +279,13 @@ def regime_switch_p(s, p):
 
     Meaningless but safe to read under another planner model (the slot is clipped to
     `p`), so that the sampler reads it before it branches (see `can_fail`)."""
-    return p[min(P_ARRIVAL_TABLE + BURSTY_SWITCH + s[REGIME], p.shape[0] - 1)]
+    return regime_switch_p_at(s, p, REGIME)
+
+
+@njit(cache=True, inline="always")
+def regime_switch_p_at(s, p, column):
+    """`regime_switch_p` with the regime in `column` (a team's `regime_column`)."""
+    return p[min(P_ARRIVAL_TABLE + BURSTY_SWITCH + s[column], p.shape[0] - 1)]
 
 
 @njit(cache=True, inline="always")
@@ -546,6 +553,12 @@ def switch_regime(out, switched):
 
 
 @njit(cache=True, inline="always")
+def switch_regime_at(out, column, switched):
+    """`switch_regime` with the regime in `column` (a team's `regime_column`)."""
+    out[column] ^= np.int64(switched)
+
+
+@njit(cache=True, inline="always")
 def _switch_uniform(u_arrival, p_box, arrival_drawn, arrived):
     """A uniform for the regime switch, independent of the arrival, from the arrival's
     own: u_arrival itself when the arrival was given, else its rescaled position within
@@ -705,6 +718,31 @@ def arrival_prob(s, arrived, arrival, p):
 
 
 @njit(cache=True)
+def arrival_prob_with(s, arrived, arrival, p, k):
+    """`arrival_prob` for any team's row."""
+    if arrival == ARRIVAL_RANDOM:
+        p_box = planner_arrival_p_with(s, p, k)
+        return p_box if arrived == 1 else 1.0 - p_box
+    return 1.0 if arrived == arrival else 0.0
+
+
+@njit(cache=True)
+def regime_prob_with(s, switched, p, k):
+    """`regime_prob` for any team's row."""
+    if not has_regime(k):
+        return 1.0 if switched == 0 else 0.0
+    p_switch = regime_switch_p_at(s, p, regime_column(k.humans, k.robots))
+    return p_switch if switched == 1 else 1.0 - p_switch
+
+
+@njit(cache=True, inline="always")
+def team_step_reward(next_state, p, k):
+    """`step_reward` for any team's row."""
+    g = belt_column(k.humans, k.robots)
+    return -k.step_cost + k.delivery_reward * next_state[g + 1] / next_state[g + 3]
+
+
+@njit(cache=True)
 def regime_prob(s, switched, p):
     """P(the regime switches (1) or not (0)) after the step from `s`: 1 for "not" when
     the planner's model has no regime."""
@@ -784,3 +822,166 @@ def enumerate_outcomes(
                     else:
                         out_probs[slot] += prob
     return count
+
+
+@njit(cache=True)
+def max_team_outcomes(n, humans, robots):
+    """Upper bound on the distinct successors of a team's step: (fail + n cells) a human,
+    3 cells a robot, 2 arrivals, 2 regime switches."""
+    return (n + 1) ** humans * 3**robots * 2 * 2
+
+
+@njit(cache=True)
+def team_agent_outcomes(s, actions, p, k, failed, dests, probs, counts):
+    """Every agent's outcomes (kernel order: humans, then robots): row a of `failed`,
+    `dests` and `probs` [agents, n + 1] holds agent a's, `counts[a]` of them, in the pair's
+    order (a human's failure first, then landing cells; a robot's cells)."""
+    n = k.n
+    humans = k.humans
+    for i in range(humans):
+        hk = human_constants(p, k, i)
+        action = agent_value(actions, i)
+        column = human_column(humans, i)
+        fractions = fractions_column(humans, k.robots, i)
+        p_fail = human_fail_prob_at(s, column, fractions, action, p, hk)
+        count = 0
+        if p_fail > 0.0:
+            failed[i, 0] = 1
+            dests[i, 0] = 0
+            probs[i, 0] = p_fail
+            count = 1
+        if action < n:
+            for cell in range(n):
+                prob = (1.0 - p_fail) * human_dest_prob(action, cell, hk)
+                if prob > 0.0:
+                    failed[i, count] = 0
+                    dests[i, count] = cell
+                    probs[i, count] = prob
+                    count += 1
+        elif p_fail < 1.0:
+            failed[i, count] = 0
+            dests[i, count] = 0
+            probs[i, count] = 1.0 - p_fail
+            count += 1
+        counts[i] = count
+    for j in range(k.robots):
+        a = humans + j
+        rk = robot_constants(p, k, j)
+        action = agent_value(actions, a)
+        count = 0
+        if action >= n:
+            failed[a, 0] = 0
+            dests[a, 0] = 0
+            probs[a, 0] = 1.0
+            count = 1
+        else:
+            for cell in range(n):
+                prob = robot_dest_prob(action, cell, rk)
+                if prob > 0.0:
+                    failed[a, count] = 0
+                    dests[a, count] = cell
+                    probs[a, count] = prob
+                    count += 1
+        counts[a] = count
+
+
+@njit(cache=True)
+def enumerate_team_outcomes(s, actions, p, arrival, out_states, out_probs, out_events, merge):
+    """`enumerate_outcomes` for any team: every successor of `s` under the packed joint
+    action `actions` (`agent_value`), in the order of the agents' outcomes (human_0's
+    outermost), then the arrival, then the regime's switch; equal successors merged if
+    `merge`. `out_states` needs `max_team_outcomes` rows of the team's row size."""
+    k = step_constants(p)
+    n = k.n
+    agents = k.humans + k.robots
+    failed = np.zeros((agents, n + 1), dtype=np.int64)
+    dests = np.zeros((agents, n + 1), dtype=np.int64)
+    probs = np.zeros((agents, n + 1), dtype=np.float64)
+    counts = np.zeros(agents, dtype=np.int64)
+    team_agent_outcomes(s, actions, p, k, failed, dests, probs, counts)
+    digit = np.zeros(agents, dtype=np.int64)
+    scratch = np.empty(s.shape[0], dtype=np.int64)
+    count = 0
+    while True:
+        prob_agents = 1.0
+        packed_failed = np.int64(0)
+        packed_dests = np.int64(0)
+        for a in range(agents):
+            c = digit[a]
+            prob_agents *= probs[a, c]
+            packed_failed |= failed[a, c] << a
+            packed_dests |= dests[a, c] << (AGENT_BITS * a)
+        for arrived in range(2):
+            p_a = arrival_prob_with(s, arrived, arrival, p, k)
+            if p_a <= 0.0:
+                continue
+            for switched in range(2):
+                p_r = regime_prob_with(s, switched, p, k)
+                if p_r <= 0.0:
+                    continue
+                ev = apply_team_outcome_with(
+                    s, scratch, actions, packed_failed, packed_dests, arrived, p, k
+                )
+                switch_regime_at(scratch, regime_column(k.humans, k.robots), switched == 1)
+                prob = prob_agents * p_a * p_r
+                slot = count
+                for m in range(count if merge else 0):
+                    if row_equals(out_states, m, scratch):
+                        slot = m
+                        break
+                if slot == count:
+                    out_states[count, :] = scratch
+                    out_probs[count] = prob
+                    out_events[count] = ev
+                    count += 1
+                else:
+                    out_probs[slot] += prob
+        # the next combination: the last agent's outcome fastest
+        a = agents - 1
+        while a >= 0:
+            digit[a] += 1
+            if digit[a] < counts[a]:
+                break
+            digit[a] = 0
+            a -= 1
+        if a < 0:
+            return count
+
+
+@njit(cache=True)
+def sample_team_step(s, out, actions, p, rng, arrival):
+    """One step of any team, drawing 2 uniforms a human (failure, landing), 1 a robot and
+    1 for the arrival, in that order (docs/scenario.md, "A team"); returns the events."""
+    k = step_constants(p)
+    n = k.n
+    humans = k.humans
+    failed = np.int64(0)
+    dests = np.int64(0)
+    for i in range(humans):
+        hk = human_constants(p, k, i)
+        action = agent_value(actions, i)
+        u_fail = rng.random()
+        u_land = rng.random()
+        column = human_column(humans, i)
+        fractions = fractions_column(humans, k.robots, i)
+        if u_fail < human_fail_prob_at(s, column, fractions, action, p, hk):
+            failed |= np.int64(1) << i
+        elif action < n:
+            dests |= _pick_cell(u_land, action, hk, True) << (AGENT_BITS * i)
+    for j in range(k.robots):
+        a = humans + j
+        action = agent_value(actions, a)
+        u_land = rng.random()
+        if action < n:
+            dests |= _pick_cell(u_land, action, robot_constants(p, k, j), False) << (AGENT_BITS * a)
+    u_arrival = rng.random()
+    p_box = planner_arrival_p_with(s, p, k)
+    drawn = arrival == ARRIVAL_RANDOM
+    if drawn:
+        arrival = 1 if u_arrival < p_box else 0
+    regime_at = regime_column(humans, k.robots)
+    p_switch = regime_switch_p_at(s, p, regime_at)  # read from s before `out` is written
+    events = apply_team_outcome_with(s, out, actions, failed, dests, arrival, p, k)
+    switched = has_regime(k) and _switch_uniform(u_arrival, p_box, drawn, arrival) < p_switch
+    switch_regime_at(out, regime_at, switched)
+    return events

@@ -57,6 +57,7 @@ class ConveyorModel:
 
     def __init__(self, config: ConveyorConfig | None = None) -> None:
         self.config = config if config is not None else ConveyorConfig()
+        _refuse_a_team(self.config)
         self.params = self.config.params()
         self.n = self.config.n
         self.n_actions = self.n + 4
@@ -145,6 +146,22 @@ class ConveyorModel:
 
     def render(self, state: ConveyorState) -> str:
         return render(state, show_rest=self.config.robot_uses_rest)
+
+
+def _refuse_a_team(config: ConveyorConfig) -> None:
+    """The kernel steps any team (docs/scenario.md, "A team"); the states, allocators and
+    tools built on this model are a pair's still, so a team is refused here in one line
+    rather than run as a pair."""
+    if not config.is_pair:
+        raise ValueError(
+            f"humans: got {config.humans} with robots {config.robots}; allowed: 1 and 1 for "
+            "now (a team's step is in the kernel; its states and allocators come next)"
+        )
+    if config.human_traits or config.robot_traits:
+        raise ValueError(
+            "human_traits: an agent's own traits are for a team; allowed for a pair: none "
+            "(give the pair's human and robot their traits by the scenario's fields)"
+        )
 
 
 def _arrival_code(arrival: int | None) -> int:
