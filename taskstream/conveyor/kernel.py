@@ -532,11 +532,19 @@ def apply_team_outcome_with(s, out, actions, failed, dests, arrival, p, k):
 
 @njit(cache=True, inline="always")
 def _pick_cell(u, target, k, is_human):
-    """Inverse CDF over cells 0..n-1 of the human's or robot's landing distribution."""
+    """Inverse CDF over cells 0..n-1 of the human's or robot's landing distribution.
+
+    The scan covers only the cells that can have mass (from the target to lr_bias for a
+    human, the target's neighbours for a robot): the cells outside add nothing to the
+    running sum, so the cell found is the full scan's, in fewer steps on a long belt."""
     n = k.n
+    if is_human:
+        low, high = min(target, k.lr_bias), max(target, k.lr_bias)
+    else:
+        low, high = max(0, target - 1), min(n - 1, target + 1)
     acc = 0.0
     last = target
-    for cell in range(n):
+    for cell in range(low, high + 1):
         prob = human_dest_prob(target, cell, k) if is_human else robot_dest_prob(target, cell, k)
         if prob > 0.0:
             last = cell
