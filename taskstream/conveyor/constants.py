@@ -69,6 +69,7 @@ StepConstants = namedtuple(
         "humans",
         "robots",
         "team_at",  # where the team block's traits start in p (0: the scenario's for all)
+        "biases",  # each human's lr_bias (MAX_HUMANS entries), for rules that read no p
     ),
 )
 
@@ -106,7 +107,27 @@ def step_constants(p):
         np.int64(p[team_size] if team_at > 0 else 1),
         np.int64(p[team_size + 1] if team_at > 0 else 1),
         team_at,
+        _biases(p, team_at),
     )
+
+
+@njit(cache=True, inline="always")
+def _biases(p, team_at):
+    """Each human's lr_bias, as a tuple of MAX_HUMANS (the scenario's where it has none)."""
+    own = np.int64(p[P_LR_BIAS])
+    humans = np.int64(p[max(team_at - 2, 0)]) if team_at > 0 else np.int64(1)
+    return (
+        _bias_of(p, team_at, humans, 0, own),
+        _bias_of(p, team_at, humans, 1, own),
+        _bias_of(p, team_at, humans, 2, own),
+        _bias_of(p, team_at, humans, 3, own),
+    )
+
+
+@njit(cache=True, inline="always")
+def _bias_of(p, team_at, humans, i, own):
+    value = np.int64(p[min(team_at + i * HUMAN_ENTRIES, p.shape[0] - 1)])
+    return value if team_at > 0 and i < humans else own
 
 
 @njit(cache=True, inline="always")
@@ -164,6 +185,7 @@ def human_constants(p, k, i):
         k.humans,
         k.robots,
         k.team_at,
+        k.biases,
     )
 
 
@@ -197,4 +219,5 @@ def robot_constants(p, k, j):
         k.humans,
         k.robots,
         k.team_at,
+        k.biases,
     )

@@ -19,19 +19,21 @@ import numpy as np
 from numba import njit
 
 from ...conveyor.constants import step_constants
-from ...conveyor.kernel import can_pickup, can_putdown, draw_below
+from ...conveyor.kernel import AGENT_BITS, agent_value, can_pickup, can_putdown, draw_below
 from ...conveyor.layout import (
-    BELT,
-    HUMAN_HAS_BOX,
-    HUMAN_POS,
-    ROBOT_HAS_BOX,
-    ROBOT_POS,
-    TIME_STEP,
-    get_tiredness,
+    AT_HAS_BOX,
+    AT_POS,
+    AT_TIREDNESS,
+    belt_column,
+    get_real,
+    human_column,
+    robot_column,
 )
 
-#: Robot "action": go to a uniformly random belt cell.
+#: Robot "action": go to a uniformly random belt cell (PACKED_RANDOM_CELL in a team's
+#: packed actions, which hold no negative entry).
 RANDOM_CELL = -1
+PACKED_RANDOM_CELL = (1 << AGENT_BITS) - 1
 #: Human target meaning "not sent to a belt cell this step".
 NO_TARGET = -1
 
@@ -248,19 +250,34 @@ def rule_choice(s, p, rule):
 @njit(cache=True, inline="always")
 def rule_choice_with(s, k, r):
     """`rule_choice` with `p`'s constants `k` (`constants.step_constants`) and the rule
-    `r` (`read_rule`) read beforehand."""
+    `r` (`read_rule`) read beforehand: the team rule's choice for one human and one robot."""
+    chosen = team_rule_choice_with(s, k, r)
+    human = agent_value(chosen, 0)
+    robot = agent_value(chosen, 1)
+    return (RANDOM_CELL if robot == PACKED_RANDOM_CELL else robot), human
+
+
+@njit(cache=True, inline="always")
+def team_rule_choice_with(s, k, r):
+    """The rule-based allocator's action for every agent of any team, packed in the
+    kernel's order (`kernel.agent_value`: humans, then robots; PACKED_RANDOM_CELL for a
+    robot sent to a uniformly random belt cell).
+
+    Each human in turn is `rule_choice`'s human, and each robot in turn its robot,
+    among the candidate cells no agent before it was sent to (so no two agents chase
+    one box); a robot that yields keeps off the drop-off if any human ends its step
+    there. For one human and one robot this is `rule_choice`, step for step.
+    """
     # Every slot of s is read before the first branch: an inlined function that reads an
     # array after a branch leaves reference-count updates in the caller's loop
     # (docs/performance.md).
     n = k.n
-    bias = k.lr_bias
+    humans = k.humans
+    robots = k.robots
     rest_stays = k.rest_location == 0
-    belt = s[BELT]
-    h_pos, h_box = s[HUMAN_POS], s[HUMAN_HAS_BOX]
-    r_pos, r_box = s[ROBOT_POS], s[ROBOT_HAS_BOX]
-    tired = get_tiredness(s)
-    may_rest = s[TIME_STEP] < r.last_rest
-    rests = may_rest and tired >= r.rest_threshold
+    g = belt_column(humans, robots)
+    belt = s[g]
+    may_rest = s[g + 3] < r.last_rest
     nearest_bias = r.target == 1
     rest_when_idle = r.rest_when_idle == 1
     robot_yields = r.robot_yields == 1
@@ -268,38 +285,60 @@ def rule_choice_with(s, k, r):
     lowest_box = r.robot_target == 0
     lowest_free = r.robot_fallback == 1
     cells = _candidates(belt, n, r)
-    if rests:
-        human = n + 3
-    else:
-        human = _chores(h_pos, h_box, belt, n)
-        if human < 0:
-            human = n - 1
-            if nearest_bias:
-                best = n + 1  # a distance larger than any real one
-                for cell in range(n):
-                    if (cells >> cell) & 1 == 1:
-                        d = abs(cell - bias)
-                        if d < best:  # strict: ties keep the lower cell
-                            best = d
-                            human = cell
-            elif cells != 0:
-                human = _lowest_bit(cells)
-            if cells == 0 and rest_when_idle and may_rest and tired > 0.0:
-                human = n + 3
-    target = human if human < n else NO_TARGET
-    robot = _chores(r_pos, r_box, belt, n)
-    yields = robot_yields and (robot == n + 1 or robot == n + 2)
-    if yields and _human_ends_at_drop(h_pos, human, n, rest_stays):
-        robot = n + 3
-    if robot < 0:
-        robot = RANDOM_CELL
-        if seeks_box:
-            free = cells if target < 0 else cells & ~(np.int64(1) << target)
-            if free != 0:
-                robot = _lowest_bit(free) if lowest_box else _farthest_bit(free, bias, n)
-        if robot == RANDOM_CELL and lowest_free:
-            robot = 1 if target == 0 and n > 1 else 0
-    return robot, human
+    claimed = np.int64(0)  # cells an agent before this one was sent to
+    human_at_drop = False
+    chosen = np.int64(0)
+    for i in range(humans):
+        column = human_column(humans, i)
+        h_pos, h_box = s[column + AT_POS], s[column + AT_HAS_BOX]
+        tired = get_real(s, column + AT_TIREDNESS)
+        bias = k.biases[i]
+        open_cells = cells & ~claimed
+        if may_rest and tired >= r.rest_threshold:
+            human = n + 3
+        else:
+            human = _chores(h_pos, h_box, belt, n)
+            if human < 0:
+                human = n - 1
+                if nearest_bias:
+                    best = n + 1  # a distance larger than any real one
+                    for cell in range(n):
+                        if (open_cells >> cell) & 1 == 1:
+                            d = abs(cell - bias)
+                            if d < best:  # strict: ties keep the lower cell
+                                best = d
+                                human = cell
+                elif open_cells != 0:
+                    human = _lowest_bit(open_cells)
+                if open_cells == 0 and rest_when_idle and may_rest and tired > 0.0:
+                    human = n + 3
+        if human < n:
+            claimed |= np.int64(1) << human
+        human_at_drop = human_at_drop or _human_ends_at_drop(h_pos, human, n, rest_stays)
+        chosen |= np.int64(human) << (AGENT_BITS * i)
+    far_from = k.lr_bias  # the far-from-bias target reads the first human's drift
+    for j in range(robots):
+        column = robot_column(humans, j)
+        robot = _chores(s[column + AT_POS], s[column + AT_HAS_BOX], belt, n)
+        yields = robot_yields and (robot == n + 1 or robot == n + 2)
+        if yields and human_at_drop:
+            robot = n + 3
+        if robot < 0:
+            robot = PACKED_RANDOM_CELL
+            if seeks_box:
+                free = cells & ~claimed
+                if free != 0:
+                    robot = _lowest_bit(free) if lowest_box else _farthest_bit(free, far_from, n)
+            if robot == PACKED_RANDOM_CELL and lowest_free:
+                robot = (
+                    _lowest_bit(~claimed & ((np.int64(1) << n) - 1))
+                    if claimed != ((np.int64(1) << n) - 1)
+                    else 0
+                )
+        if robot < n:
+            claimed |= np.int64(1) << robot
+        chosen |= np.int64(robot) << (AGENT_BITS * (humans + j))
+    return chosen
 
 
 @njit(cache=True, inline="always")
