@@ -137,26 +137,23 @@ class ConveyorState:
         keys = {"time_step", "belt", "packed", "missed", "human", "robot"}
         if config is not None and config.has_regime:
             keys.add("regime")
-        _expect_keys("state", data, keys)
+        expect_keys("state", data, keys)
         belt = data["belt"]
-        if not isinstance(belt, (list, tuple)) or not all(b in (0, 1) for b in belt) or not belt:
-            raise ValueError(f"belt: got {belt!r}; allowed: a non-empty list of 0/1")
         if config is None:
-            config = ConveyorConfig(n=len(belt))
-        elif len(belt) != config.n:
-            raise ValueError(f"belt: got {len(belt)} cells; allowed: exactly n = {config.n}")
+            config = ConveyorConfig(n=len(read_belt(belt, None)))
+        read_belt(belt, config.n)
         human, robot = data["human"], data["robot"]
         human_keys = {"pos", "has_box", "tiredness", "time_since_rest"}
         if config.human.FRACTIONS:
             human_keys |= {"active", "fatigued"}
-        _expect_keys("human", human, human_keys)
-        _expect_keys("robot", robot, {"pos", "has_box"})
+        expect_keys("human", human, human_keys)
+        expect_keys("robot", robot, {"pos", "has_box"})
         state = cls(
             belt=tuple(int(b) for b in belt),
             human=HumanState(
                 pos=human["pos"],
                 has_box=human["has_box"],
-                tiredness=_snapped(human, config),
+                tiredness=snapped(human, config),
                 time_since_rest=human["time_since_rest"],
                 active=human.get("active"),
                 fatigued=human.get("fatigued"),
@@ -172,7 +169,16 @@ class ConveyorState:
         return state
 
 
-def _snapped(human: dict, config: ConveyorConfig):
+def read_belt(belt, n: int | None) -> tuple[int, ...]:
+    """A JSON belt as a tuple of 0/1, `n` cells long unless `n` is None."""
+    if not isinstance(belt, (list, tuple)) or not all(b in (0, 1) for b in belt) or not belt:
+        raise ValueError(f"belt: got {belt!r}; allowed: a non-empty list of 0/1")
+    if n is not None and len(belt) != n:
+        raise ValueError(f"belt: got {len(belt)} cells; allowed: exactly n = {n}")
+    return tuple(int(b) for b in belt)
+
+
+def snapped(human: dict, config: ConveyorConfig):
     """A typed-in tiredness within TIREDNESS_TOLERANCE of the one its count (or, under
     the three-compartment model, its fatigued fraction) implies is taken as that value
     exactly, so the state is one the kernel can reach."""
@@ -185,7 +191,7 @@ def _snapped(human: dict, config: ConveyorConfig):
     return tired
 
 
-def _expect_keys(where: str, data, keys: set[str]) -> None:
+def expect_keys(where: str, data, keys: set[str]) -> None:
     if not isinstance(data, dict):
         raise ValueError(f"{where}: got {data!r}; allowed: an object with keys {sorted(keys)}")
     missing, extra = keys - set(data), set(data) - keys
@@ -214,22 +220,22 @@ def _implied(since, fatigued, config: ConveyorConfig) -> float | None:
 FRACTION_TOLERANCE = 1e-9
 
 
-def _validate_fractions(human: HumanState, config: ConveyorConfig) -> None:
+def _validate_fractions(label: str, human: HumanState, config: ConveyorConfig) -> None:
     if not config.human.FRACTIONS:
         for name in ("active", "fatigued"):
             if getattr(human, name) is not None:
                 raise ValueError(
-                    f"human.{name}: got {getattr(human, name)!r}; allowed: none (the human "
+                    f"{label}.{name}: got {getattr(human, name)!r}; allowed: none (the human "
                     f"model {config.human.describe()!r} keeps no muscle fractions)"
                 )
         return
     for name in ("active", "fatigued"):
         value = getattr(human, name)
         if not _is_real(value) or not 0.0 <= value <= 1.0:
-            raise ValueError(f"human.{name}: got {value!r}; allowed: a number from 0 to 1")
+            raise ValueError(f"{label}.{name}: got {value!r}; allowed: a number from 0 to 1")
     if human.active + human.fatigued > 1.0 + FRACTION_TOLERANCE:
         raise ValueError(
-            f"human.active and human.fatigued: got {human.active!r} and {human.fatigued!r}; "
+            f"{label}.active and {label}.fatigued: got {human.active!r} and {human.fatigued!r}; "
             "allowed: a sum of at most 1 (the rest is the resting fraction)"
         )
 
@@ -244,6 +250,24 @@ def _is_real(value) -> bool:
 
 def validate_state(state: ConveyorState, config: ConveyorConfig) -> None:
     """Raise ValueError, naming the field, if `state` cannot occur under `config`."""
+    validate_counters(state, config)
+    for agent, own_home, uses_rest in (
+        ("human", "human_home", config.human_uses_rest),
+        ("robot", "robot_home", config.robot_uses_rest),
+    ):
+        words = ("drop", own_home, "rest") if uses_rest else ("drop", own_home)
+        validate_agent(agent, getattr(state, agent), words, config.n)
+    if state.human.pos == state.robot.pos and state.human.pos != "rest":
+        raise ValueError(
+            f"human.pos and robot.pos: both {state.human.pos!r}; the agents never share a "
+            "location but the rest location"
+        )
+    validate_human("human", state.human, config)
+    validate_regime(state.regime, config)
+
+
+def validate_counters(state, config: ConveyorConfig) -> None:
+    """The belt and the three counters of any state, a pair's or a team's."""
     n = config.n
     if len(state.belt) != n or not all(b in (0, 1) for b in state.belt):
         raise ValueError(f"belt: got {state.belt!r}; allowed: {n} entries of 0/1")
@@ -251,26 +275,25 @@ def validate_state(state: ConveyorState, config: ConveyorConfig) -> None:
         value = getattr(state, name)
         if not _is_int(value) or value < 0:
             raise ValueError(f"{name}: got {value!r}; allowed: an integer >= 0")
-    for agent, own_home, uses_rest in (
-        ("human", "human_home", config.human_uses_rest),
-        ("robot", "robot_home", config.robot_uses_rest),
-    ):
-        part = getattr(state, agent)
-        pos = part.pos
-        words = ("drop", own_home, "rest") if uses_rest else ("drop", own_home)
-        if not ((_is_int(pos) and 0 <= pos < n) or (isinstance(pos, str) and pos in words)):
-            raise ValueError(
-                f"{agent}.pos: got {pos!r}; allowed: a belt cell 0 .. {n - 1} or "
-                + ", ".join(repr(w) for w in words)
-            )
-        if not isinstance(part.has_box, (bool, np.bool_)):
-            raise ValueError(f"{agent}.has_box: got {part.has_box!r}; allowed: true or false")
-    if state.human.pos == state.robot.pos and state.human.pos != "rest":
+
+
+def validate_agent(label: str, part, words: tuple[str, ...], n: int) -> None:
+    """An agent's position (a belt cell or one of `words`) and what it holds; `label`
+    names it in the message (`human`, `robots[1]`)."""
+    pos = part.pos
+    if not ((_is_int(pos) and 0 <= pos < n) or (isinstance(pos, str) and pos in words)):
         raise ValueError(
-            f"human.pos and robot.pos: both {state.human.pos!r}; the agents never share a "
-            "location but the rest location"
+            f"{label}.pos: got {pos!r}; allowed: a belt cell 0 .. {n - 1} or "
+            + ", ".join(repr(w) for w in words)
         )
-    tired = state.human.tiredness
+    if not isinstance(part.has_box, (bool, np.bool_)):
+        raise ValueError(f"{label}.has_box: got {part.has_box!r}; allowed: true or false")
+
+
+def validate_human(label: str, human: HumanState, config: ConveyorConfig) -> None:
+    """A human's tiredness, count and muscle fractions under `config`, the configuration
+    of that human's own traits (`team_state.own_config` for a team's)."""
+    tired = human.tiredness
     if (
         not isinstance(tired, (int, float, np.integer, np.floating))
         or isinstance(tired, bool)
@@ -278,16 +301,15 @@ def validate_state(state: ConveyorState, config: ConveyorConfig) -> None:
         or not 0.0 <= tired <= config.max_tiredness
     ):
         raise ValueError(
-            f"human.tiredness: got {tired!r}; allowed: a number from 0 to {config.max_tiredness}"
+            f"{label}.tiredness: got {tired!r}; allowed: a number from 0 to {config.max_tiredness}"
         )
-    since = state.human.time_since_rest
+    since = human.time_since_rest
     if not _is_int(since) or since < 0:
-        raise ValueError(f"human.time_since_rest: got {since!r}; allowed: an integer >= 0")
-    _validate_fractions(state.human, config)
-    _validate_regime(state.regime, config)
+        raise ValueError(f"{label}.time_since_rest: got {since!r}; allowed: an integer >= 0")
+    _validate_fractions(label, human, config)
 
 
-def _validate_regime(regime, config: ConveyorConfig) -> None:
+def validate_regime(regime, config: ConveyorConfig) -> None:
     if not config.has_regime:
         if regime is not None:
             raise ValueError(
@@ -319,22 +341,29 @@ def check_history(state: ConveyorState, config: ConveyorConfig) -> None:
     `ConveyorState.from_dict` applies it to every state handed in as JSON (the CLI's
     decide, the envs' start states); states built in Python for what-if questions need
     only `validate_state`."""
-    human = state.human
+    check_human_history("human", state.human, state.time_step, config)
+
+
+def check_human_history(
+    label: str, human: HumanState, time_step: int, config: ConveyorConfig
+) -> None:
+    """`check_history` for one human, `label` naming it, under `config`, the configuration
+    of that human's own traits."""
     since = human.time_since_rest
-    if since > state.time_step:
+    if since > time_step:
         raise ValueError(
-            f"human.time_since_rest: got {since} with time_step {state.time_step}; allowed: "
+            f"{label}.time_since_rest: got {since} with time_step {time_step}; allowed: "
             "at most time_step (the count starts at 0 with the trial)"
         )
-    _check_tiredness_history(human, config)
+    _check_tiredness_history(label, human, config)
     if config.resting == "at_rest_location" and human.pos == "rest" and since != 0:
         raise ValueError(
-            f"human.time_since_rest: got {since} with human.pos 'rest'; allowed: 0 (a step "
-            "that ends at the rest location is a rest under resting = 'at_rest_location')"
+            f"{label}.time_since_rest: got {since} with {label}.pos 'rest'; allowed: 0 (a "
+            "step that ends at the rest location is a rest under resting = 'at_rest_location')"
         )
 
 
-def _check_tiredness_history(human: HumanState, config: ConveyorConfig) -> None:
+def _check_tiredness_history(label: str, human: HumanState, config: ConveyorConfig) -> None:
     """The tiredness against what the human model derives it from: the fatigued fraction
     (three-compartment), the time since rest (the paper's); a model whose tiredness
     depends on the whole history has nothing to check."""
@@ -343,7 +372,7 @@ def _check_tiredness_history(human: HumanState, config: ConveyorConfig) -> None:
         implied = config.max_tiredness * human.fatigued
         if abs(tired - implied) > TIREDNESS_TOLERANCE:
             raise ValueError(
-                f"human.tiredness: got {tired!r} with human.fatigued {human.fatigued!r}; "
+                f"{label}.tiredness: got {tired!r} with {label}.fatigued {human.fatigued!r}; "
                 f"allowed: {implied!r} (max_tiredness * fatigued, under the "
                 "three_compartment model)"
             )
@@ -353,7 +382,7 @@ def _check_tiredness_history(human: HumanState, config: ConveyorConfig) -> None:
     implied = implied_tiredness(since, config)
     if implied is not None and abs(tired - implied) > TIREDNESS_TOLERANCE:
         raise ValueError(
-            f"human.tiredness: got {tired!r} with human.time_since_rest {since}; allowed: "
+            f"{label}.tiredness: got {tired!r} with {label}.time_since_rest {since}; allowed: "
             f"{implied!r} (after a step without rest the tiredness follows from that count)"
         )
     if implied is None:
@@ -362,7 +391,7 @@ def _check_tiredness_history(human: HumanState, config: ConveyorConfig) -> None:
         if tired > high or not integral:
             kind = "a number" if config.tiredness_values == "real" else "an integer"
             raise ValueError(
-                f"human.tiredness: got {tired!r} with human.time_since_rest 0; allowed: "
+                f"{label}.tiredness: got {tired!r} with {label}.time_since_rest 0; allowed: "
                 f"{kind} from 0 to {high} (a count of 0 follows a rest, which leaves at most "
                 "max_tiredness - rest_recovery)"
             )
@@ -423,4 +452,6 @@ __all__ = [
     "decode",
     "validate_state",
     "check_history",
+    "check_human_history",
+    "validate_human",
 ]
