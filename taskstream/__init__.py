@@ -7,6 +7,8 @@ from .conveyor import (
     ConveyorState,
     HumanState,
     RobotState,
+    TeamState,
+    TeamStepInfo,
     make_arrivals,
 )
 from .episode import TrialRecord, run_episode
@@ -20,6 +22,8 @@ __all__ = [
     "ConveyorState",
     "HumanState",
     "RobotState",
+    "TeamState",
+    "TeamStepInfo",
     "TrialRecord",
     "make_allocator",
     "make_arrivals",

@@ -15,9 +15,10 @@ from .arrivals import (
     make_planner_arrivals,
 )
 from .config import ConveyorConfig
-from .model import ConveyorModel, StepInfo
+from .model import ConveyorModel, StepInfo, TeamStepInfo
 from .render import render
 from .state import ConveyorState, HumanState, RobotState
+from .team_state import TeamState
 
 __all__ = [
     "BOXPUSHER_SEQUENCE",
@@ -34,6 +35,8 @@ __all__ = [
     "RobotState",
     "ScheduleArrivals",
     "StepInfo",
+    "TeamState",
+    "TeamStepInfo",
     "action_index",
     "action_name",
     "action_names",
