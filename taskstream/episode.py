@@ -17,6 +17,7 @@ from .conveyor import ConveyorModel, ConveyorState, StepInfo, kernel, make_arriv
 from .conveyor.arrivals import ArrivalProcess
 from .conveyor.arrivals.bursty import BurstyArrivals
 from .conveyor.layout import REGIME
+from .conveyor.team import require_pair
 from .hidden import BeliefFilter, Observation, TraitPrior
 
 
@@ -109,6 +110,7 @@ def run_episode(
     one of its types, and the record carries the exact posterior of that type after each
     step (`true_type_belief`), whatever the allocator.
     """
+    require_pair(model.config, "run_episode")  # a team's trial comes later
     horizon = model.config.horizon if horizon is None else horizon
     if not isinstance(horizon, int) or isinstance(horizon, bool) or horizon < 1:
         raise ValueError(f"horizon: got {horizon!r}; allowed: an integer >= 1")

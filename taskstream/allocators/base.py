@@ -22,6 +22,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..conveyor import ConveyorModel, ConveyorState
+from ..conveyor.team import require_pair
 from ..hidden import Observation, TraitPrior
 
 JointAction = tuple[int | str, int | str]
@@ -38,6 +39,7 @@ class Allocator:
     name = "allocator"
 
     def __init__(self, model: ConveyorModel, seed: int | None = None) -> None:
+        require_pair(model.config, f"allocator {self.name!r}")  # the allocators are a pair's yet
         self.model = model
         self.reset(seed)
 

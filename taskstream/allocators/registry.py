@@ -14,6 +14,7 @@ import inspect
 from collections.abc import Callable
 
 from ..conveyor import ConveyorModel
+from ..conveyor.team import require_pair
 
 _REGISTRY: dict[str, Callable] = {}
 
@@ -86,6 +87,7 @@ def make_allocator(
     `preset`: start from the options of a named preset ("spec", "boxpusher"). `prior`:
     the hidden human's types (`hidden.TraitPrior`), which an allocator that observes
     needs and any other refuses (it would see the full state)."""
+    require_pair(model.config, f"allocator {name!r}")
     factory, options = _checked(name, preset, prior, options)
     if allocator_observes(name):
         return factory(model, seed=seed, prior=prior, **options)
@@ -98,6 +100,7 @@ def check_allocator(
     """Raise what `make_allocator` would, without its cost where the allocator says how:
     a class with a `check(model, **options)` classmethod (one that learns or solves when
     built) is checked by it; any other is built."""
+    require_pair(model.config, f"allocator {name!r}")
     factory, checked = _checked(name, preset, prior, options)
     if callable(getattr(factory, "check", None)):
         factory.check(model, **checked)

@@ -119,3 +119,19 @@ def team_block(humans: Sequence[HumanTraits], robots: Sequence[RobotTraits]) -> 
     values += [float(getattr(h, name)) for h in humans for name in HUMAN_TRAITS]
     values += [float(getattr(r, name)) for r in robots for name in ROBOT_TRAITS]
     return np.array(values, dtype=np.float64)
+
+
+def require_pair(config, what: str) -> None:
+    """Refuse, in one line, what only a pair's code can run yet (`what`: the allocator or
+    tool): a team, or a pair whose agents have traits of their own, which that code would
+    silently ignore (it reads the scenario's fields)."""
+    if not config.is_pair:
+        raise ValueError(
+            f"{what}: got {config.humans} humans and {config.robots} robots; allowed: 1 and 1 "
+            "for now (ConveyorModel.team_transitions and team_step step a team)"
+        )
+    if config.human_traits or config.robot_traits:
+        raise ValueError(
+            f"{what}: got a pair with human_traits or robot_traits; allowed: none for a pair "
+            "(give its human and robot their traits by the scenario's fields, which it reads)"
+        )
