@@ -20,6 +20,7 @@ from ..allocators import (
 )
 from ..conveyor import ConveyorConfig, ConveyorModel
 from ..conveyor.config import PRESETS, RULES
+from ..conveyor.team import require_pair
 
 
 class CliError(Exception):
@@ -102,8 +103,11 @@ def scenario_from_args(args: argparse.Namespace) -> ConveyorConfig:
     preset = getattr(args, "preset", None)
     try:
         if preset is not None:
-            return ConveyorConfig.preset(preset, **values)
-        return ConveyorConfig(**values)
+            config = ConveyorConfig.preset(preset, **values)
+        else:
+            config = ConveyorConfig(**values)
+        require_pair(config, "--humans")  # the commands run a pair yet
+        return config
     except ValueError as err:
         field_name, _, reason = str(err).partition(": ")
         if field_name in ConveyorConfig.field_names() or field_name == "preset":

@@ -127,11 +127,16 @@ def require_pair(config, what: str) -> None:
     silently ignore (it reads the scenario's fields)."""
     if not config.is_pair:
         raise ValueError(
-            f"{what}: got {config.humans} humans and {config.robots} robots; allowed: 1 and 1 "
-            "for now (ConveyorModel.team_transitions and team_step step a team)"
+            f"{what}: got {_count(config.humans, 'human')} and "
+            f"{_count(config.robots, 'robot')}; allowed: one of each for now "
+            "(ConveyorModel.team_transitions and team_step step a team)"
         )
     if config.human_traits or config.robot_traits:
         raise ValueError(
             f"{what}: got a pair with human_traits or robot_traits; allowed: none for a pair "
             "(give its human and robot their traits by the scenario's fields, which it reads)"
         )
+
+
+def _count(number: int, noun: str) -> str:
+    return f"{number} {noun}" + ("" if number == 1 else "s")

@@ -35,6 +35,7 @@ from ..conveyor.layout import (
 )
 from ..conveyor.masks import action_masks
 from ..conveyor.state import validate_state
+from ..conveyor.team import require_pair
 from .frame import draw_frame
 
 RENDER_MODES = ("ansi", "rgb_array")
@@ -180,6 +181,7 @@ class EpisodeCore:
     """One configuration's episode: reset, step, observe, draw."""
 
     def __init__(self, config: ConveyorConfig, arrivals) -> None:
+        require_pair(config, "the environment")  # its spaces are a pair's yet
         self.model = ConveyorModel(config)
         self.config = config
         self.n = config.n

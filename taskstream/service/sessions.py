@@ -20,6 +20,7 @@ import numpy as np
 from ..allocators import HeuristicAllocator, registered_names
 from ..conveyor import ConveyorConfig, ConveyorModel, ConveyorState
 from ..conveyor.state import implied_tiredness
+from ..conveyor.team import require_pair
 from ..experiments.spec import (
     AllocatorSpec,
     ExperimentFileError,
@@ -245,6 +246,7 @@ class Session:
         self.request = request
         self.created = created
         config: ConveyorConfig = request.scenario.config
+        require_pair(config, "scenario")  # the service's allocators are a pair's yet
         self.model = ConveyorModel(config)
         self.observes = request.observes
         self.fallback_rule = HeuristicAllocator(self.model, seed=request.seed)

@@ -11,6 +11,7 @@ import json
 
 from ..allocators import allocator_observes, make_allocator
 from ..conveyor import ConveyorConfig, ConveyorModel
+from ..conveyor.team import require_pair
 from ..hidden import TraitPrior
 from .trace import Trial, record_trial
 
@@ -18,6 +19,7 @@ from .trace import Trial, record_trial
 def replay_row(row: dict) -> tuple[Trial, bool]:
     """The Trial of a store row, and whether its total reward is the stored one."""
     config = ConveyorConfig.from_dict(json.loads(row["scenario_config"]))
+    require_pair(config, "the viewer")  # it draws a pair yet
     model = ConveyorModel(config)
     options = json.loads(row["allocator_options"])
     prior = None

@@ -470,8 +470,8 @@ def test_joint_actions():
 # --- what is a pair's only yet ----------------------------------------------------------
 
 TEAM = (
-    "got 2 humans and 1 robots; allowed: 1 and 1 for now (ConveyorModel.team_transitions and "
-    "team_step step a team)"
+    "got 2 humans and 1 robot; allowed: one of each for now (ConveyorModel.team_transitions "
+    "and team_step step a team)"
 )
 TRAITS = (
     "got a pair with human_traits or robot_traits; allowed: none for a pair (give its human "

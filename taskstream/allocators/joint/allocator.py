@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...conveyor import ConveyorModel
+from ...conveyor.team import require_pair
 from ..base import SearchingAllocator, options_signature
 from ..checks import check_budget, check_known, is_int, is_real
 from ..delivery import harmonic_tail
@@ -295,6 +296,7 @@ class JointAllocator(SearchingAllocator):
     }
 
     def __init__(self, model: ConveyorModel, seed: int | None = None, **options) -> None:
+        require_pair(model.config, "allocator 'joint'")  # before any search is built
         check_known("joint", options, JointConfig)
         if options.get("iterations") is None and options.get("time_limit") is None:
             options["iterations"] = 2000

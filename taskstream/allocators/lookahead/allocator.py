@@ -28,6 +28,7 @@ from numba import njit
 from ...conveyor import ConveyorModel
 from ...conveyor.kernel import ARRIVAL_RANDOM, enumerate_transitions, max_outcomes
 from ...conveyor.layout import STATE_SIZE
+from ...conveyor.team import require_pair
 from ..base import SearchingAllocator, options_signature
 from ..checks import check_known, check_learning, is_int, is_real
 from ..delivery import harmonic_tail
@@ -97,6 +98,7 @@ class LookaheadAllocator(SearchingAllocator):
     }
 
     def __init__(self, model: ConveyorModel, seed: int | None = None, **options) -> None:
+        require_pair(model.config, "allocator 'lookahead'")  # before any learning
         check_known("lookahead", options, LookaheadConfig)
         self.settings = LookaheadConfig(**options)
         _check_horizon(model)

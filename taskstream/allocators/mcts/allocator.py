@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...conveyor import ConveyorModel
+from ...conveyor.team import require_pair
 from ..base import SearchingAllocator
 from ..checks import check_budget, is_int, is_real
 from ..rules.choice import BOXPUSHER_HEURISTIC, SPEC_HEURISTIC, RuleSettings, changed_options
@@ -213,6 +214,7 @@ class MctsAllocator(SearchingAllocator):
         robot_seeks_box: bool = True,
         robot_fallback: str = "random_cell",
     ) -> None:
+        require_pair(model.config, "allocator 'mcts'")  # before the search is built
         self.settings = self._config(
             rollout=rollout,
             iterations=iterations,
