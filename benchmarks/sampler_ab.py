@@ -9,7 +9,8 @@ order flips every round), each timing the compiled pair sampler (`kernel.sample_
 random joint actions) at every `--n`; printed: each round's rates, the new/old ratio,
 and per n the median ratio. Both trees must reach the same state after the same draws,
 else the comparison stops. `--teams KxM ...` times this tree's team sampler
-(`kernel.sample_team_step`) for each team at each n beside its pair, in one process.
+(`kernel.sample_team_step`) for each team at each n beside the pair's `sample_step`, in
+one process, the actions drawn with `kernel.draw_below` for both.
 """
 
 from __future__ import annotations
@@ -72,14 +73,30 @@ def team_rates(teams: list[tuple[int, int]], sizes: list[int], seconds: float) -
         for _ in range(count):
             actions = np.int64(0)
             for a in range(agents):
-                actions |= rng.integers(0, n_actions) << (kernel.AGENT_BITS * a)
+                actions |= kernel.draw_below(rng, n_actions) << (kernel.AGENT_BITS * a)
             kernel.sample_team_step(s, s, actions, p, rng, -1)
+        return s
+
+    @njit
+    def pair_steps(s, p, n_actions, count, rng):
+        for _ in range(count):
+            robot = kernel.draw_below(rng, n_actions)
+            kernel.sample_step(s, s, robot, kernel.draw_below(rng, n_actions), p, rng, -1)
         return s
 
     print("| n | team | steps/s | of the pair's |")
     print("|---|---|---|---|")
     for n in sizes:
-        pair_rate = None
+        model = ts.ConveyorModel(ts.ConveyorConfig(n=n))
+        start = model.encode(model.initial_state())
+        pair_steps(start.copy(), model.params, n + 4, 10, np.random.default_rng(0))
+        rng = np.random.default_rng(1)
+        done, tic = 0, time.perf_counter()
+        while time.perf_counter() - tic < seconds:
+            pair_steps(start.copy(), model.params, n + 4, 50_000, rng)
+            done += 50_000
+        pair_rate = done / (time.perf_counter() - tic)
+        print(f"| {n} | the pair (`sample_step`) | {pair_rate:,.0f} | 1.00 |")
         for humans, robots in [(1, 1)] + [t for t in teams if t != (1, 1)]:
             config = ts.ConveyorConfig(n=n, humans=humans, robots=robots)
             p = config.params()
@@ -92,7 +109,6 @@ def team_rates(teams: list[tuple[int, int]], sizes: list[int], seconds: float) -
                 team_steps(start.copy(), p, n + 4, agents, 50_000, rng)
                 done += 50_000
             rate = done / (time.perf_counter() - tic)
-            pair_rate = rate if pair_rate is None else pair_rate
             print(f"| {n} | {humans} + {robots} | {rate:,.0f} | {rate / pair_rate:.2f} |")
 
 

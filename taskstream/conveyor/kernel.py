@@ -956,7 +956,7 @@ def enumerate_team_outcomes(s, actions, p, arrival, out_states, out_probs, out_e
             return count
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sample_team_step(s, out, actions, p, rng, arrival):
     """One step of any team, drawing 2 uniforms a human (failure, landing), 1 a robot and
     1 for the arrival, in that order (docs/scenario.md, "A team"); returns the events."""
