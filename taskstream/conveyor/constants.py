@@ -158,18 +158,26 @@ def block_length(code):
 def human_constants(p, k, i):
     """`k` as human i sees it: its own traits from the team block where it has one (the
     scenario's otherwise, `k` itself)."""
-    at = k.team_at + i * HUMAN_ENTRIES
+    # p is read before the branch, at indices clipped into it: an inlined function that
+    # reads an array after a branch leaves reference-count updates in its caller's loop.
+    at = min(k.team_at + i * HUMAN_ENTRIES, p.shape[0] - HUMAN_ENTRIES)
+    lr_bias = np.int64(p[at])
+    fatigue_rate = p[at + 1]
+    max_tiredness = p[at + 2]
+    rest_recovery = p[at + 3]
+    failure_divisor = p[at + 4]
+    follow = p[at + 5]
     if k.team_at == 0:
         return k
     return StepConstants(
         k.n,
-        np.int64(p[at]),
+        lr_bias,
         k.p_arrival,
-        p[at + 2],
-        p[at + 1],
-        p[at + 3],
-        p[at + 4],
-        p[at + 5],
+        max_tiredness,
+        fatigue_rate,
+        rest_recovery,
+        failure_divisor,
+        follow,
         k.robot_accuracy,
         k.step_cost,
         k.delivery_reward,
@@ -192,9 +200,10 @@ def human_constants(p, k, i):
 @njit(cache=True, inline="always")
 def robot_constants(p, k, j):
     """`k` as robot j sees it, likewise."""
+    at = min(k.team_at + k.humans * HUMAN_ENTRIES + j * ROBOT_ENTRIES, p.shape[0] - 1)
+    accuracy = p[at]  # read before the branch (see `human_constants`)
     if k.team_at == 0:
         return k
-    at = k.team_at + k.humans * HUMAN_ENTRIES + j * ROBOT_ENTRIES
     return StepConstants(
         k.n,
         k.lr_bias,
@@ -204,7 +213,7 @@ def robot_constants(p, k, j):
         k.rest_recovery,
         k.failure_divisor,
         k.human_follow,
-        p[at],
+        accuracy,
         k.step_cost,
         k.delivery_reward,
         k.rest_location,

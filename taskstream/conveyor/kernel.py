@@ -365,7 +365,7 @@ def apply_outcome_with(
     actions = np.int64(human_action) | (np.int64(robot_action) << AGENT_BITS)
     dests = np.int64(human_dest) | (np.int64(robot_dest) << AGENT_BITS)
     failed = np.int64(1) if human_failed else np.int64(0)
-    return apply_team_outcome_with(s, out, actions, failed, dests, arrival, p, k)
+    return team_outcome(s, out, actions, failed, dests, arrival, p, k, 1, 1)
 
 
 @njit(cache=True, inline="always")
@@ -386,9 +386,15 @@ def apply_team_outcome_with(s, out, actions, failed, dests, arrival, p, k):
     `out` may be `s` itself: each agent's block is read before it is written, and no
     agent reads another's.
     """
+    return team_outcome(s, out, actions, failed, dests, arrival, p, k, k.humans, k.robots)
+
+
+@njit(cache=True, inline="always")
+def team_outcome(s, out, actions, failed, dests, arrival, p, k, humans, robots):
+    """`apply_team_outcome_with` for a team of `humans` and `robots`: given as constants
+    (the pair's 1 and 1), the compiler lays out the columns and unrolls the agents' loops
+    at compile time, so the pair's step costs what it did before teams."""
     n = k.n
-    humans = k.humans
-    robots = k.robots
     drop = n
     pickup = n
     goto_drop = n + 1

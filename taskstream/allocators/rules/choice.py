@@ -251,7 +251,7 @@ def rule_choice(s, p, rule):
 def rule_choice_with(s, k, r):
     """`rule_choice` with `p`'s constants `k` (`constants.step_constants`) and the rule
     `r` (`read_rule`) read beforehand: the team rule's choice for one human and one robot."""
-    chosen = team_rule_choice_with(s, k, r)
+    chosen = team_rule_choice(s, k, r, 1, 1)
     human = agent_value(chosen, 0)
     robot = agent_value(chosen, 1)
     return (RANDOM_CELL if robot == PACKED_RANDOM_CELL else robot), human
@@ -259,6 +259,12 @@ def rule_choice_with(s, k, r):
 
 @njit(cache=True, inline="always")
 def team_rule_choice_with(s, k, r):
+    """`team_rule_choice` for the team of `k`."""
+    return team_rule_choice(s, k, r, k.humans, k.robots)
+
+
+@njit(cache=True, inline="always")
+def team_rule_choice(s, k, r, humans, robots):
     """The rule-based allocator's action for every agent of any team, packed in the
     kernel's order (`kernel.agent_value`: humans, then robots; PACKED_RANDOM_CELL for a
     robot sent to a uniformly random belt cell).
@@ -266,14 +272,13 @@ def team_rule_choice_with(s, k, r):
     Each human in turn is `rule_choice`'s human, and each robot in turn its robot,
     among the candidate cells no agent before it was sent to (so no two agents chase
     one box); a robot that yields keeps off the drop-off if any human ends its step
-    there. For one human and one robot this is `rule_choice`, step for step.
+    there. For one human and one robot this is `rule_choice`, step for step; given as
+    constants (`rule_choice_with`'s 1 and 1), the loops unroll at compile time.
     """
     # Every slot of s is read before the first branch: an inlined function that reads an
     # array after a branch leaves reference-count updates in the caller's loop
     # (docs/performance.md).
     n = k.n
-    humans = k.humans
-    robots = k.robots
     rest_stays = k.rest_location == 0
     g = belt_column(humans, robots)
     belt = s[g]
