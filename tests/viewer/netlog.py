@@ -65,15 +65,20 @@ def _host(value: str) -> str:
     return urlsplit(value if "://" in value else f"//{value}").hostname or value
 
 
-def outside_traffic(log: dict, allowed: tuple[str, ...]) -> list[str]:
+def outside_traffic(
+    log: dict, allowed: tuple[str, ...], unstoppable: tuple[str, ...] = ()
+) -> list[str]:
     """What in `log` reached, or set out to reach, beyond `allowed` and this machine.
 
     One line per offence, repeats dropped: a request for a URL not in `allowed` (compared
     without query and fragment); a host named that is not local; a TCP connection tried, or
     a UDP socket that carried bytes, to an address that is not local. A UDP socket that is
     only connected sends nothing (the resolver does so to learn whether IPv6 is routed), so
-    that alone is not counted.
+    that alone is not counted. A request for a URL in `unstoppable`, and its host, are not
+    counted either: the browser's own requests that no switch stops, which the resolver
+    rule keeps on this machine; a connection they tried would still be.
     """
+    unstoppable_hosts = {_host(u) for u in unstoppable}
     kinds = {v: k for k, v in log["constants"]["logEventTypes"].items()}
     sources = {v: k for k, v in log["constants"]["logSourceType"].items()}
     found: list[str] = []
@@ -86,10 +91,12 @@ def outside_traffic(log: dict, allowed: tuple[str, ...]) -> list[str]:
         bytes_moved = kind.endswith(("_BYTES_SENT", "_BYTES_RECEIVED"))
         params = event.get("params") or {}
         url = params.get("url")
-        if isinstance(url, str) and url.split("#")[0].split("?")[0] not in allowed:
+        bare = url.split("#")[0].split("?")[0] if isinstance(url, str) else None
+        if bare is not None and bare not in allowed and bare not in unstoppable:
             found.append(f"request for {url!r}")
         host = params.get("host")
-        if isinstance(host, str) and not is_local(_host(host)):
+        outside = isinstance(host, str) and not is_local(_host(host))
+        if outside and _host(host) not in unstoppable_hosts:
             found.append(f"host {host!r}")
         if bytes_moved:
             carried.add(source)

@@ -39,6 +39,16 @@ if BROWSER is None:
 # Chromium lists the Google accounts in its cookie jar at every start, and no switch stops
 # that; --gaia-url aims the request at a closed port of this machine instead.
 ACCOUNTS = "http://127.0.0.1:9/"
+# Chromium 156.0.8078.149 asks its component updater for the on-device model's manifest
+# at every start, over https and then http; --disable-component-update, the features of
+# the on-device model and the policies tried (ComponentUpdatesEnabled,
+# GenAILocalFoundationalModelSettings) do not stop it. The resolver rule below gives the
+# name no address, so the request fails before any connection (a connection tried would
+# still fail the check).
+UNSTOPPABLE = (
+    "https://update.googleapis.com/service/update2/json",
+    "http://update.googleapis.com/service/update2/json",
+)
 QUIET = (
     "--headless",
     "--no-sandbox",
@@ -91,7 +101,8 @@ def chromium(tmp_path, url: str, *flags: str) -> str:
     ]
     done = subprocess.run(command, capture_output=True, text=True, timeout=120, check=True)
     allowed = (url.split("#")[0], ACCOUNTS + "ListAccounts")
-    assert outside_traffic(read_netlog(netlog), allowed) == [], f"{url}: see {netlog}"
+    offences = outside_traffic(read_netlog(netlog), allowed, UNSTOPPABLE)
+    assert offences == [], f"{url}: see {netlog}"
     return done.stdout
 
 
