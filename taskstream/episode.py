@@ -16,8 +16,9 @@ import numpy as np
 from .conveyor import ConveyorModel, ConveyorState, StepInfo, kernel, make_arrivals
 from .conveyor.arrivals import ArrivalProcess
 from .conveyor.arrivals.bursty import BurstyArrivals
-from .conveyor.layout import REGIME
-from .conveyor.team import require_pair
+from .conveyor.layout import regime_column
+from .conveyor.model import TeamStepInfo
+from .conveyor.team_state import TeamState
 from .hidden import BeliefFilter, Observation, TraitPrior
 
 
@@ -31,6 +32,35 @@ class TraceStep:
     reward: float
     next_state: ConveyorState
     info: StepInfo
+
+
+@dataclass(frozen=True)
+class TeamTraceStep:
+    """One step of a team's trial: `actions` maps each agent's name to its action's."""
+
+    state: TeamState
+    actions: dict[str, str]
+    reward: float
+    next_state: TeamState
+    info: TeamStepInfo
+
+
+@dataclass(frozen=True)
+class AgentRecord:
+    """One agent's share of a trial (docs/teams.md)."""
+
+    name: str
+    """`robot_j` or `human_i`."""
+    delivered: int
+    """Boxes this agent put down at the drop-off."""
+    picked: int
+    """Boxes this agent picked up."""
+    rests: int
+    """Rest actions given to this agent (whether or not they took effect)."""
+    yields: int
+    """Steps this agent gave way in a conflict (docs/scenario.md, "A team")."""
+    failures: int
+    """A human's failed actions (0 for a robot)."""
 
 
 @dataclass(frozen=True)
@@ -59,7 +89,9 @@ class TrialRecord:
     the human's true type after each step's observation, step 1 first (the prior's before
     any is `prior_of_true_type`)."""
     prior_of_true_type: float | None = None
-    trace: tuple[TraceStep, ...] | None = field(default=None, repr=False)
+    agents: tuple[AgentRecord, ...] = ()
+    """Each agent's share, in the joint action's order (robots first, then humans)."""
+    trace: tuple[TraceStep | TeamTraceStep, ...] | None = field(default=None, repr=False)
 
     @property
     def rests(self) -> int:
@@ -68,10 +100,18 @@ class TrialRecord:
 
     def metrics(self) -> dict:
         """The numeric metrics as a flat dict (no trace)."""
-        skip = ("trace", "deliveries", "true_type_belief", "prior_of_true_type")
+        skip = ("trace", "deliveries", "true_type_belief", "prior_of_true_type", "agents")
         row = {k: v for k, v in asdict(self).items() if k not in skip}
         row["rests"] = self.rests
         return row
+
+    def agent_metrics(self) -> dict[str, int]:
+        """Each agent's share as a flat dict: `robot_0.delivered`, `human_1.rests`, ..."""
+        return {
+            f"{a.name}.{k}": getattr(a, k)
+            for a in self.agents
+            for k in ("delivered", "picked", "rests", "yields", "failures")
+        }
 
 
 def trial_streams(seed: int | None) -> tuple[np.random.Generator, np.random.Generator, int]:
@@ -110,12 +150,18 @@ def run_episode(
     one of its types, and the record carries the exact posterior of that type after each
     step (`true_type_belief`), whatever the allocator.
     """
-    require_pair(model.config, "run_episode")  # a team's trial comes later
+    team = model.config.has_team_block  # a team, or a pair with traits of its own
     horizon = model.config.horizon if horizon is None else horizon
     if not isinstance(horizon, int) or isinstance(horizon, bool) or horizon < 1:
         raise ValueError(f"horizon: got {horizon!r}; allowed: an integer >= 1")
     if not callable(getattr(allocator, "act", None)):
         raise TypeError(f"allocator: {allocator!r} has no act(state) method")
+    observes = bool(getattr(allocator, "observes", False))
+    if team and (observes or prior is not None):
+        raise ValueError(
+            "prior: a hidden human's trial is a pair's; allowed: a pair without human_traits "
+            "or robot_traits (a team's humans are seen)"
+        )
     source = make_arrivals(arrivals, model.config.p_arrival)
     arrivals_rng, outcomes_rng, allocator_seed = trial_streams(seed)
     regimes = None
@@ -129,7 +175,6 @@ def run_episode(
         allocator.reset(allocator_seed)
 
     state = model.initial_state() if start is None else start
-    observes = bool(getattr(allocator, "observes", False))
     seen = Observation.from_state(model, state) if observes or prior is not None else None
     belief = None
     if prior is not None:
@@ -141,47 +186,69 @@ def run_episode(
     s = model.encode(state)
     nxt = np.empty_like(s)
     params = model.params
+    k = kernel.step_constants(params)
+    regime_at = regime_column(model.humans, model.robots)
     total = 0.0
     counts = dict(arrived=0, collisions=0, human_failures=0, human_rests=0, robot_rests=0)
+    tally = _AgentTally(model)
     deliveries = []
     steps = []
     packed_before_last = 0
     thinking = 0.0
-    rest = model.n + 3
     for t in range(horizon):
-        if regimes is not None and s[REGIME] != regimes[t]:
-            s[REGIME] = regimes[t]
-            state = model.decode(s)
+        if regimes is not None and s[regime_at] != regimes[t]:
+            s[regime_at] = regimes[t]
+            state = model.decode_as(state, s)
             if seen is not None:  # the regime is seen: an observer meets the same one
                 seen = replace(seen, regime=state.regime)
         packed_before_last = state.packed
         tic = time.perf_counter()
         joint = allocator.act(seen if observes else state)
         thinking += time.perf_counter() - tic
-        ra, ha = _joint_indices(model, joint, allocator)
-        events = kernel.sample_step(s, nxt, ra, ha, params, outcomes_rng, int(arrival_bits[t]))
-        reward = kernel.step_reward(nxt, params)
+        if team:
+            actions = _team_action(model, joint, allocator)
+            events = kernel.sample_team_step(
+                s, nxt, actions, params, outcomes_rng, int(arrival_bits[t])
+            )
+            reward = float(kernel.team_step_reward(nxt, params, k))
+            info = TeamStepInfo.from_events(events, model.humans, model.robots)
+            indices = tally.indices(actions)
+        else:
+            ra, ha = _joint_indices(model, joint, allocator)
+            events = kernel.sample_step(s, nxt, ra, ha, params, outcomes_rng, int(arrival_bits[t]))
+            reward = kernel.step_reward(nxt, params)
+            info = TeamStepInfo.from_events(events, 1, 1)
+            indices = (ra, ha)
         total += reward
-        info = StepInfo.from_events(events)
+        tally.add(indices, info)
         counts["arrived"] += info.arrived
-        counts["collisions"] += info.collision
-        counts["human_failures"] += info.human_failed
-        counts["human_rests"] += ha == rest
-        counts["robot_rests"] += ra == rest
+        counts["collisions"] += info.collisions
+        counts["human_failures"] += sum(info.human_failed)
         deliveries.append(info.delivered)
-        next_state = model.decode(nxt)
+        next_state = model.decode_as(state, nxt)
         if seen is not None:
-            seen = Observation.from_state(model, next_state, state, (ra, ha))
+            seen = Observation.from_state(model, next_state, state, indices)
         if belief is not None:
             true_type_belief.append(float(belief.update(seen)[truth]))
-        if trace:
+        if trace and team:
+            named = dict(zip(model.agent_names, map(model.action_name, indices), strict=True))
+            steps.append(TeamTraceStep(state, named, reward, next_state, info))
+        elif trace:
             steps.append(
                 TraceStep(
-                    state, model.action_name(ra), model.action_name(ha), reward, next_state, info
+                    state,
+                    model.action_name(ra),
+                    model.action_name(ha),
+                    reward,
+                    next_state,
+                    StepInfo.from_events(events),
                 )
             )
         s, nxt = nxt, s
         state = next_state
+    agents = tally.records()
+    counts["human_rests"] = sum(a.rests for a in agents if a.name.startswith("human"))
+    counts["robot_rests"] = sum(a.rests for a in agents if a.name.startswith("robot"))
     return TrialRecord(
         total_reward=total,
         packed=state.packed - (0 if start is None else start.packed),
@@ -194,8 +261,60 @@ def run_episode(
         trace=tuple(steps) if trace else None,
         true_type_belief=tuple(true_type_belief),
         prior_of_true_type=None if prior is None else prior_of_truth,
+        agents=agents,
         **counts,
     )
+
+
+class _AgentTally:
+    """Each agent's counts over a trial, in the joint action's order."""
+
+    def __init__(self, model: ConveyorModel) -> None:
+        self.model = model
+        self.rest = model.n + 3
+        self.rows = {name: [0, 0, 0, 0, 0] for name in model.agent_names}
+
+    def indices(self, packed: int) -> tuple[int, ...]:
+        """Every agent's action index in the joint action's order, from the kernel's packing
+        (humans, then robots)."""
+        m = self.model
+        humans = [int(kernel.agent_value(packed, i)) for i in range(m.humans)]
+        robots = [int(kernel.agent_value(packed, m.humans + j)) for j in range(m.robots)]
+        return tuple(robots + humans)
+
+    def add(self, indices: tuple[int, ...], info: TeamStepInfo) -> None:
+        robots = self.model.robots
+        for at, name in enumerate(self.model.agent_names):
+            row = self.rows[name]
+            if at < robots:
+                j = at
+                row[0] += info.robot_delivered[j]
+                row[1] += info.robot_picked[j]
+                row[3] += info.robot_yielded[j]
+            else:
+                i = at - robots
+                row[0] += info.human_delivered[i]
+                row[1] += info.human_picked[i]
+                row[3] += info.human_yielded[i]
+                row[4] += info.human_failed[i]
+            row[2] += indices[at] == self.rest
+
+    def records(self) -> tuple[AgentRecord, ...]:
+        return tuple(AgentRecord(name, *row) for name, row in self.rows.items())
+
+
+def _team_action(model: ConveyorModel, joint, allocator) -> int:
+    """The allocator's joint action packed for the kernel, or one line saying what it
+    returned and what is allowed."""
+    if isinstance(joint, np.ndarray):
+        joint = joint.tolist()
+    try:
+        return model.joint_action(joint)
+    except (TypeError, ValueError) as err:
+        raise ValueError(
+            f"allocator {allocator!r} returned {joint!r}; allowed: one action an agent in the "
+            f"order {', '.join(model.agent_names)}, or a mapping from those names ({err})"
+        ) from None
 
 
 def _joint_indices(model: ConveyorModel, joint, allocator) -> tuple[int, int]:

@@ -25,11 +25,12 @@ from .registry import (
     register,
     registered_names,
 )
-from .rules import GreedyAllocator, HeuristicAllocator, RandomAllocator
+from .rules import FifoAllocator, GreedyAllocator, HeuristicAllocator, RandomAllocator
 
 register("random", RandomAllocator)
 register("greedy", GreedyAllocator)
 register("heuristic", HeuristicAllocator)
+register("fifo", FifoAllocator)
 register("mcts", MctsAllocator)
 register("joint", JointAllocator)
 register("lookahead", LookaheadAllocator)
@@ -49,6 +50,7 @@ def _optimal(model, seed=None, *, arrivals="bernoulli", max_bytes=None):
 
 
 _optimal.PRESETS = {"boxpusher": {}}  # the optimum of whatever rules the model has
+_optimal.teams = False
 register("optimal", _optimal)
 
 
@@ -62,12 +64,14 @@ def _pomdp_optimal(model, seed=None, *, prior=None, max_nodes=None):
 
 
 _pomdp_optimal.observes = True  # built with prior=, acts on observations
+_pomdp_optimal.teams = False
 register("pomdp-optimal", _pomdp_optimal)
 
 __all__ = [
     "Allocator",
     "AllocatorLike",
     "BeliefSearchAllocator",
+    "FifoAllocator",
     "GreedyAllocator",
     "HeuristicAllocator",
     "JointAllocator",

@@ -1,7 +1,11 @@
 """What an allocator is: anything that maps a state to a joint action.
 
 `act(state) -> (robot_action, human_action)`, actions as names or indices, and
-an optional `reset(seed)` called before each trial. `Allocator` is a convenient
+an optional `reset(seed)` called before each trial. For a team (docs/teams.md) `act`
+is handed a `TeamState` and returns one action an agent in the joint action's order
+(`model.agent_names`: robots first, then humans, so the pair's form is its 1 + 1 case),
+or a mapping from those names to actions; an allocator class says it plays a team with
+`teams = True`. `Allocator` is a convenient
 base holding the model and a generator seeded by `reset`; subclassing it is not
 required.
 
@@ -37,9 +41,12 @@ class Allocator:
     """Base class: `self.model`, and `self.rng`, reseeded by `reset(seed)`."""
 
     name = "allocator"
+    teams = False
+    """Whether it plays a team (and a pair whose agents have traits of their own)."""
 
     def __init__(self, model: ConveyorModel, seed: int | None = None) -> None:
-        require_pair(model.config, f"allocator {self.name!r}")  # the allocators are a pair's yet
+        if not self.teams:
+            require_pair(model.config, f"allocator {self.name!r}")
         self.model = model
         self.reset(seed)
 

@@ -63,6 +63,23 @@ def allocator_observes(name: str) -> bool:
     return bool(getattr(_resolve(name), "observes", False))
 
 
+def allocator_plays_teams(name: str) -> bool:
+    """Whether the allocator plays a team (`teams = True`); a user's own class that does
+    not say is given the team and answers for itself."""
+    return bool(getattr(_resolve(name), "teams", True))
+
+
+def _check_team(name: str, model: ConveyorModel) -> None:
+    if model.config.has_team_block and not allocator_plays_teams(name):
+        playing = [n for n in registered_names() if allocator_plays_teams(n)]
+        try:
+            require_pair(model.config, f"allocator {name!r}")
+        except ValueError as error:
+            raise ValueError(
+                f"{error}; the allocators that play a team: {', '.join(playing)}"
+            ) from None
+
+
 def allocator_option_help(name: str) -> dict[str, str]:
     """One line of help per option, from the class's `OPTION_HELP` mapping if it has one."""
     return dict(getattr(_resolve(name), "OPTION_HELP", {}))
@@ -87,7 +104,7 @@ def make_allocator(
     `preset`: start from the options of a named preset ("spec", "boxpusher"). `prior`:
     the hidden human's types (`hidden.TraitPrior`), which an allocator that observes
     needs and any other refuses (it would see the full state)."""
-    require_pair(model.config, f"allocator {name!r}")
+    _check_team(name, model)
     factory, options = _checked(name, preset, prior, options)
     if allocator_observes(name):
         return factory(model, seed=seed, prior=prior, **options)
@@ -100,7 +117,7 @@ def check_allocator(
     """Raise what `make_allocator` would, without its cost where the allocator says how:
     a class with a `check(model, **options)` classmethod (one that learns or solves when
     built) is checked by it; any other is built."""
-    require_pair(model.config, f"allocator {name!r}")
+    _check_team(name, model)
     factory, checked = _checked(name, preset, prior, options)
     if callable(getattr(factory, "check", None)):
         factory.check(model, **checked)

@@ -266,7 +266,7 @@ class ConveyorModel:
         return [
             (
                 float(probs[m]),
-                self._decode_as(state, states[m]),
+                self.decode_as(state, states[m]),
                 float(kernel.team_step_reward(states[m], self.params, k)),
             )
             for m in range(count)
@@ -327,12 +327,12 @@ class ConveyorModel:
         events = kernel.sample_team_step(s, out, packed, self.params, rng, _arrival_code(arrival))
         k = kernel.step_constants(self.params)
         return (
-            self._decode_as(state, out),
+            self.decode_as(state, out),
             float(kernel.team_step_reward(out, self.params, k)),
             events,
         )
 
-    def _decode_as(self, state, row: np.ndarray):
+    def decode_as(self, state, row: np.ndarray):
         """`row` as a state of `state`'s kind (a pair's model may be handed either)."""
         if isinstance(state, TeamState):
             return decode_team(row, self.config)

@@ -12,6 +12,7 @@ import pytest
 
 import taskstream
 from taskstream.allocators import make_allocator
+from taskstream.allocators.joint import JointAllocator
 from taskstream.allocators.rules.uniform import RandomAllocator
 from taskstream.conveyor import (
     ConveyorConfig,
@@ -24,7 +25,6 @@ from taskstream.conveyor import (
 )
 from taskstream.conveyor.state import encode, implied_tiredness
 from taskstream.conveyor.team_state import decode_team, encode_team
-from taskstream.episode import run_episode
 
 from .. import reference_team as ref
 
@@ -479,23 +479,20 @@ TRAITS = (
 )
 
 
-class _Still:
-    def act(self, state):
-        return ("rest", "rest")
+PLAYING = "; the allocators that play a team: fifo, greedy, heuristic, random"
 
 
-def test_allocators_and_trials_refuse_a_team():
+def test_the_pairs_searches_refuse_a_team():
     team = ConveyorModel(ConveyorConfig(humans=2))
     own = ConveyorModel(ConveyorConfig(human_traits=[{"lr_bias": 2}]))
     for model, tail in ((team, TEAM), (own, TRAITS)):
-        with _refused(f"allocator 'heuristic': {tail}"):
-            make_allocator("heuristic", model)
-        with _refused(f"allocator 'mcts': {tail}"):
-            taskstream.allocators.check_allocator("mcts", model)
-        with _refused(f"allocator 'random': {tail}"):
-            RandomAllocator(model)
-        with _refused(f"run_episode: {tail}"):
-            run_episode(model, _Still(), seed=0)
+        with _refused(f"allocator 'mcts': {tail}{PLAYING}"):
+            make_allocator("mcts", model)
+        with _refused(f"allocator 'lookahead': {tail}{PLAYING}"):
+            taskstream.allocators.check_allocator("lookahead", model)
+        with _refused(f"allocator 'joint': {tail}"):
+            JointAllocator(model)
+        assert isinstance(RandomAllocator(model), RandomAllocator)
 
 
 def test_exports():

@@ -1,8 +1,9 @@
 """The paper's rule policies: random, greedy and Algorithm 1 (the heuristic), and the
-authors' versions of both rules, as one compiled rule with a small settings vector.
+authors' versions of both rules, as one compiled rule with a small settings vector; and
+the warehouse benchmarks' first-in-first-out dispatcher for a team.
 
 `choice.py` is the compiled rule and its settings; `heuristic.py` and `uniform.py` the
-allocators that play it.
+allocators that play it; `fifo.py` the dispatcher.
 """
 
 from .choice import (
@@ -20,6 +21,7 @@ from .choice import (
     resolve_random_cell,
     rule_choice,
 )
+from .fifo import FifoAllocator
 from .heuristic import RULE_OPTION_HELP, GreedyAllocator, HeuristicAllocator
 from .uniform import RandomAllocator
 
@@ -31,6 +33,7 @@ __all__ = [
     "RULE_PRESETS",
     "SPEC_GREEDY",
     "SPEC_HEURISTIC",
+    "FifoAllocator",
     "GreedyAllocator",
     "HeuristicAllocator",
     "RandomAllocator",

@@ -263,6 +263,14 @@ def team_rule_choice_with(s, k, r):
     return team_rule_choice(s, k, r, k.humans, k.robots)
 
 
+@njit(cache=True)
+def team_rule_action(s, p, rule):
+    """`team_rule_choice` for the team of `p` and the rule vector `rule`: what the
+    rule-based allocators play for a team, packed (PACKED_RANDOM_CELL to be drawn)."""
+    k = step_constants(p)
+    return team_rule_choice(s, k, read_rule(rule), k.humans, k.robots)
+
+
 @njit(cache=True, inline="always")
 def team_rule_choice(s, k, r, humans, robots):
     """The rule-based allocator's action for every agent of any team, packed in the
@@ -271,7 +279,8 @@ def team_rule_choice(s, k, r, humans, robots):
 
     Each human in turn is `rule_choice`'s human, and each robot in turn its robot,
     among the candidate cells no agent before it was sent to (so no two agents chase
-    one box); a robot that yields keeps off the drop-off if any human ends its step
+    one box); a human with nothing to do waits at the highest cell not taken (the
+    pair's n-1); a robot that yields keeps off the drop-off if any human ends its step
     there. For one human and one robot this is `rule_choice`, step for step; given as
     constants (`rule_choice_with`'s 1 and 1), the loops unroll at compile time.
     """
@@ -304,7 +313,9 @@ def team_rule_choice(s, k, r, humans, robots):
         else:
             human = _chores(h_pos, h_box, belt, n)
             if human < 0:
-                human = n - 1
+                human = n - 1  # wait at the entry, or the nearest cell to it not taken
+                while human > 0 and (claimed >> human) & 1 == 1:
+                    human -= 1
                 if nearest_bias:
                     best = n + 1  # a distance larger than any real one
                     for cell in range(n):

@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
-from ...conveyor import ConveyorModel, ConveyorState
+from ...conveyor import ConveyorModel, ConveyorState, kernel
 from ..base import Allocator
 from .choice import (
     BOXPUSHER_GREEDY,
     BOXPUSHER_HEURISTIC,
+    PACKED_RANDOM_CELL,
     RANDOM_CELL,
     SPEC_GREEDY,
     SPEC_HEURISTIC,
     RuleSettings,
     changed_options,
     rule_choice,
+    team_rule_action,
 )
 
 RULE_OPTION_HELP = {
@@ -28,20 +30,37 @@ RULE_OPTION_HELP = {
 
 
 class RuleAllocator(Allocator):
-    """A rule-based allocator (`rules.rule_choice`); its variant is `settings`."""
+    """A rule-based allocator (`rules.rule_choice`); its variant is `settings`. For a team,
+    each human in turn, then each robot, among the boxes no agent before it was sent to
+    (`rules.team_rule_choice`)."""
 
     OPTION_HELP = RULE_OPTION_HELP
+    teams = True
 
     def __init__(self, model: ConveyorModel, seed: int | None, settings: RuleSettings) -> None:
         self.settings = settings
         self.rule = settings.vector()
         super().__init__(model, seed)
 
-    def act(self, state: ConveyorState) -> tuple[int, int]:
-        robot, human = rule_choice(self.model.encode(state), self.model.params, self.rule)
+    def act(self, state: ConveyorState) -> tuple[int, ...]:
+        model = self.model
+        if model.config.has_team_block:
+            return self._team_act(state)
+        robot, human = rule_choice(model.encode(state), model.params, self.rule)
         if robot == RANDOM_CELL:
-            robot = int(self.rng.integers(self.model.n))
+            robot = int(self.rng.integers(model.n))
         return int(robot), int(human)
+
+    def _team_act(self, state) -> tuple[int, ...]:
+        """The team's actions, robots first; a robot's random cell drawn in robot order."""
+        model = self.model
+        packed = team_rule_action(model.encode(state), model.params, self.rule)
+        robots = []
+        for j in range(model.robots):
+            robot = int(kernel.agent_value(packed, model.humans + j))
+            robots.append(int(self.rng.integers(model.n)) if robot == PACKED_RANDOM_CELL else robot)
+        humans = [int(kernel.agent_value(packed, i)) for i in range(model.humans)]
+        return tuple(robots + humans)
 
 
 class HeuristicAllocator(RuleAllocator):
