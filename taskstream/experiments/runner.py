@@ -14,6 +14,7 @@ cluster (`ray.init(address=...)`), or on a local Ray started for the run.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import dataclasses
 import datetime
 import json
 import multiprocessing
@@ -145,6 +146,7 @@ def run_trial(task: TrialTask) -> dict:
         "human": json.dumps(task.config.human_record(), sort_keys=True),
         **record.metrics(),
         "deliveries": json.dumps(list(record.deliveries)),
+        "agents": json.dumps([dataclasses.asdict(a) for a in record.agents]),
         **_hidden_columns(task, record),
         "wall_seconds": wall,
         "version": __version__,

@@ -49,10 +49,12 @@ COLUMNS: dict[str, str] = {
     **{
         f.name: ("REAL" if f.type in ("float", float) else "INTEGER")
         for f in fields(TrialRecord)
-        if f.name not in ("trace", "deliveries", "seed", "true_type_belief", "prior_of_true_type")
+        if f.name
+        not in ("trace", "deliveries", "seed", "true_type_belief", "prior_of_true_type", "agents")
     },
     "rests": "INTEGER",
     "deliveries": "TEXT",
+    "agents": "TEXT",  # each agent's share (TrialRecord.agents) as a JSON list of objects
     "hidden_type": "INTEGER",  # the hidden human's type: its index in the scenario's prior
     "hidden_prior": "TEXT",  # that prior (TraitPrior.to_spec), to replay the trial with
     "prior_of_true_type": "REAL",
