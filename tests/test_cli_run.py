@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 
 import numpy as np
@@ -93,3 +94,26 @@ def test_an_option_named_like_a_command_flag_gets_a_prefix(tmp_path, capsys):
     assert code == 2 and err.startswith("taskstream run: error: --allocator-arrivals: ")
     code, _, err = run_main(["run", "--allocator", "optimal", "--n", "12"], capsys)
     assert code == 2 and err.startswith("taskstream run: error: --n: "), err
+
+
+def test_run_takes_a_team_and_prints_each_agent(tmp_path, capsys):
+    results = tmp_path / "r.sqlite"
+    argv = ["run", "--allocator", "fifo", "--humans", "2", "--robots", "2", "--trials", "3",
+            "--jobs", "1", "--quiet", "--horizon", "10", "--n", "4",
+            "--results", str(results)]  # fmt: skip
+    code, out, err = run_main(argv, capsys)
+    assert code == 0, err
+    assert "each agent (2 humans, 2 robots)" in out
+    lines = {line.split()[0]: line for line in out.splitlines() if line.startswith("    ")}
+    assert set(lines) == {"robot_0", "robot_1", "human_0", "human_1"}
+    assert "rests" in lines["human_1"] and "rests" not in lines["robot_0"]
+    with ResultStore(results) as store:
+        (name,) = store.experiments()
+        rows = store.rows(name)
+    delivered = np.mean([json.loads(r["agents"])[3]["delivered"] for r in rows])
+    assert f"delivered {delivered:.2f} ±" in lines["human_1"]
+    argv[2] = "mcts"
+    code, out, err = run_main(argv, capsys)
+    assert code == 2 and "allocator 'mcts': got 2 humans and 2 robots" in err
+    assert "the allocators that play a team: fifo, greedy, heuristic, random" in err
+    assert len(err.strip().splitlines()) == 1

@@ -3,6 +3,8 @@ allocators that play a team (random, greedy, heuristic, fifo)."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -182,3 +184,19 @@ def test_fifo_dispatches_as_documented():
     assert len(FifoAllocator(pair).act(pair.initial_state())) == 2
     with pytest.raises(ValueError, match="^target: got 'soon'; allowed: 'next_step_cell', "):
         FifoAllocator(pair, target="soon")
+
+
+def test_the_exact_solvers_refuse_a_team():
+    from taskstream.exact import build_space, clairvoyant_bound, solve
+
+    team = ConveyorConfig(n=3, humans=2)
+    tail = (
+        "got 2 humans and 1 robot; allowed: one of each for now (ConveyorModel.team_transitions "
+        "and team_step step a team)"
+    )
+    with pytest.raises(ValueError, match="^the exact solver: " + re.escape(tail) + "$"):
+        solve(team)
+    with pytest.raises(ValueError, match="^the exact solver: "):
+        build_space(team)
+    with pytest.raises(ValueError, match="^the clairvoyant bound: " + re.escape(tail) + "$"):
+        clairvoyant_bound(team)

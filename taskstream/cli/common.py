@@ -94,7 +94,9 @@ def add_scenario_flags(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def scenario_from_args(args: argparse.Namespace) -> ConveyorConfig:
+def scenario_from_args(args: argparse.Namespace, *, teams: bool = False) -> ConveyorConfig:
+    """The scenario of the flags; a team (`--humans`, `--robots`, per-agent traits) only
+    for a command that runs one (`teams`)."""
     values = {
         f.name: getattr(args, f"scenario_{f.name}")
         for f in dataclasses.fields(ConveyorConfig)
@@ -106,7 +108,8 @@ def scenario_from_args(args: argparse.Namespace) -> ConveyorConfig:
             config = ConveyorConfig.preset(preset, **values)
         else:
             config = ConveyorConfig(**values)
-        require_pair(config, "--humans")  # the commands run a pair yet
+        if not teams:
+            require_pair(config, "--humans")  # this command runs a pair yet
         return config
     except ValueError as err:
         field_name, _, reason = str(err).partition(": ")

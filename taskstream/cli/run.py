@@ -18,6 +18,7 @@ from ..experiments import ResultsMismatchError, ResultStore, StoreError, run_exp
 from ..experiments.report import cells_of
 from ..experiments.runner import BACKENDS
 from ..experiments.spec import AllocatorSpec, ExperimentSpec, ScenarioSpec
+from ..experiments.stats import mean_interval
 from .common import (
     CliError,
     add_scenario_and_allocator,
@@ -72,7 +73,7 @@ def build_spec(args: argparse.Namespace) -> ExperimentSpec:
     """The one-cell experiment the flags describe; its name encodes every setting."""
     if args.trials < 1:
         raise CliError(f"--trials: got {args.trials}; allowed: an integer >= 1")
-    config = scenario_from_args(args)
+    config = scenario_from_args(args, teams=True)
     allocator = allocator_from_args(args, ConveyorModel(config), args.seed)  # checks options
     given = {
         key[len("option_") :]: value
@@ -125,6 +126,24 @@ def run(args: argparse.Namespace) -> int:
         f"  {'s / decision':<{width}}  {cell.interval('decision_seconds').format(4)}"
         f"    (results: {Path(args.results)}, experiment {spec.name})"
     )
+    config = spec.scenarios[0].config
+    if not config.is_pair:
+        _print_agents(rows, config)
     if summary.failed:
         raise CliError(f"{len(summary.failed)} trial(s) failed; run the command again to retry")
     return 0
+
+
+def _print_agents(rows: list[dict], config) -> None:
+    """Each agent's share of a team's trials: delivered, rests (a human's) and yields."""
+    print(f"  each agent ({config.humans} humans, {config.robots} robots), mean ± 95%:")
+    names = [a["name"] for a in json.loads(rows[0]["agents"])]
+    width = max(len(name) for name in names)
+    for k, name in enumerate(names):
+        figures = []
+        for key in ("delivered", "rests", "yields"):
+            if key == "rests" and not name.startswith("human"):
+                continue
+            values = [json.loads(r["agents"])[k][key] for r in rows]
+            figures.append(f"{key} {mean_interval(values).format(2)}")
+        print(f"    {name:<{width}}  " + ", ".join(figures))

@@ -33,6 +33,7 @@ from numba import njit, prange
 from ..conveyor import ConveyorConfig, ConveyorState, make_arrivals
 from ..conveyor.arrivals import FixedArrivals
 from ..conveyor.state import encode
+from ..conveyor.team import require_pair
 from . import _dp, _successors
 from .checkpoint import Checkpoint
 from .space import build_space, state_index
@@ -273,6 +274,7 @@ def clairvoyant_bound(
     `checkpoint` is a folder where every stage is written as it is done (`Checkpoint`),
     so that a solve stopped anywhere resumes there: a large one may take hours.
     """
+    require_pair(config, "the clairvoyant bound")  # its state index is a pair's yet
     bits = fixed_bits(config, sequence)
     if relax not in (None, *RELAXATIONS):
         raise ValueError(

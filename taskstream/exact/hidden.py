@@ -25,6 +25,7 @@ from ..allocators.base import ObservingAllocator
 from ..conveyor import ConveyorConfig, ConveyorModel, ConveyorState
 from ..conveyor.layout import HUMAN_TIREDNESS
 from ..conveyor.state import encode
+from ..conveyor.team import require_pair
 from ..hidden import Observation, TraitPrior
 from . import _hidden_dp
 from .solve import _reward_weights
@@ -93,6 +94,7 @@ def check_problem(config: ConveyorConfig, prior: TraitPrior) -> None:
     """Refuse, in one line naming the field, what the belief DP cannot take."""
     if not isinstance(prior, TraitPrior):
         raise ValueError(f"prior: got {prior!r}; allowed: a TraitPrior")
+    require_pair(config, "the hidden human's exact optimum")
     if config.n > MAX_N:
         raise ValueError(
             f"n: got {config.n}; allowed: at most {MAX_N} for the hidden human's exact "

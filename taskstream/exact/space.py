@@ -37,6 +37,7 @@ from ..conveyor.layout import (
     TIME_STEP,
 )
 from ..conveyor.state import ConveyorState, encode
+from ..conveyor.team import require_pair
 
 #: `state_index` of a state outside the space (a tiredness the table does not hold).
 NOT_IN_SPACE = -1
@@ -113,6 +114,7 @@ def build_space(config: ConveyorConfig) -> StateSpace:
     human's fatigue depends on neither). A human model whose state is not finite (the
     three-compartment muscle fractions) is refused in one line.
     """
+    require_pair(config, "the exact solver")  # its state index is a pair's yet
     check_finite_human(config)
     check_no_regime(config)
     n, p = config.n, config.params()

@@ -4,10 +4,12 @@ best, median and worst trial by total reward, each replayed from its stored seed
 
 from __future__ import annotations
 
+import json
 import re
 import time
 from pathlib import Path
 
+from ..conveyor import ConveyorConfig
 from ..viewer import write_html
 from ..viewer.replay import replay_row
 
@@ -35,6 +37,10 @@ def write_viewers(cells, out: Path) -> tuple[list[list[str]], float, list[str]]:
         row = [cell.scenario, cell.allocator]
         for which, trial_row in picks(cell.rows).items():
             key = (cell.scenario, cell.allocator, trial_row["trial"])
+            text = f"trial {trial_row['trial']}: {trial_row['total_reward']:.1f}"
+            if _is_team(trial_row):  # the viewer draws a pair yet
+                row.append(f"{text} (no viewer for a team yet)")
+                continue
             if key not in done:
                 trial, same = replay_row(trial_row)
                 name = f"{_slug(cell.scenario)}--{_slug(cell.allocator)}--{which}.html"
@@ -42,7 +48,11 @@ def write_viewers(cells, out: Path) -> tuple[list[list[str]], float, list[str]]:
                 done[key] = name
                 if not same:
                     differ.append(f"{cell.allocator} in {cell.scenario}, trial {key[2]}")
-            text = f"trial {trial_row['trial']}: {trial_row['total_reward']:.1f}"
             row.append(f"[{text}](viewers/{done[key]})")
         table.append(row)
     return table, time.perf_counter() - tic, differ
+
+
+def _is_team(trial_row: dict) -> bool:
+    """Whether the stored trial is a team's (or a pair's with traits of its own)."""
+    return ConveyorConfig.from_dict(json.loads(trial_row["scenario_config"])).has_team_block

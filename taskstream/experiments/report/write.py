@@ -17,6 +17,7 @@ from .ranking_section import ranking_blocks, ranking_of
 from .reproduction import reproduction_blocks
 from .settings import settings_blocks
 from .summary import paired_blocks, summary_blocks
+from .teams import team_blocks
 from .watch import viewer_blocks
 
 
@@ -71,6 +72,8 @@ def write_report(
     blocks += exact_published_blocks(cells, exact)
     blocks += exact_blocks(cells, exact)
     blocks += summary_blocks(cells)
+    team, team_figures = team_blocks(cells, out)
+    blocks += team
     if viewers:
         blocks += viewer_blocks(cells, out)
     blocks += paired_blocks(cells)
@@ -79,7 +82,7 @@ def write_report(
     blocks += ranking_blocks(ranking)
     drawn, paths = figure_blocks(cells, ranking, out)
     blocks += drawn
-    figures += paths
+    figures += paths + team_figures
     blocks += settings_blocks(cells)
 
     md = out / "report.md"

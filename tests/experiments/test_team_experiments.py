@@ -1,0 +1,82 @@
+"""Teams in experiment files: a sweep over team sizes runs, stores each agent's share, and
+the report shows it (the section "The team" and the figure of reward against team size);
+an allocator that plays a pair only is refused in one line naming the scenario."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from taskstream.allocators import make_allocator
+from taskstream.conveyor import ConveyorConfig, ConveyorModel
+from taskstream.episode import run_episode
+from taskstream.experiments import ResultStore, parse, run_experiment
+from taskstream.experiments.report import write_report
+from taskstream.experiments.spec import ExperimentFileError
+
+FILE = """
+[experiment]
+name = "tiny-teams"
+trials = 3
+seed = 4
+
+[[allocator]]
+name = "heuristic"
+
+[[allocator]]
+name = "fifo"
+
+[[scenario]]
+name = "team"
+n = 4
+horizon = 12
+humans = [1, 2]
+robots = 2
+"""
+
+
+def test_a_team_sweep_runs_stores_each_agent_and_reports(tmp_path):
+    spec = parse(FILE)
+    assert [s.name for s in spec.scenarios] == ["team-humans=1", "team-humans=2"]
+    results = tmp_path / "r.sqlite"
+    run_experiment(spec, results, jobs=1, progress=False)
+    with ResultStore(results) as store:
+        rows = store.rows("tiny-teams")
+    assert len(rows) == 12
+    two = [r for r in rows if r["scenario"] == "team-humans=2" and r["allocator"] == "fifo"]
+    for row in two:  # each stored share is the trial's, run again from its seed
+        config = ConveyorConfig.from_dict(json.loads(row["scenario_config"]))
+        assert (config.humans, config.robots) == (2, 2)
+        model = ConveyorModel(config)
+        again = run_episode(
+            model,
+            make_allocator("fifo", model, seed=row["seed"]),
+            row["arrivals"],
+            seed=row["seed"],
+            trial=row["trial"],
+        )
+        agents = json.loads(row["agents"])
+        assert [a["name"] for a in agents] == ["robot_0", "robot_1", "human_0", "human_1"]
+        assert [a["delivered"] for a in agents] == [a.delivered for a in again.agents]
+        assert sum(a["delivered"] for a in agents) == row["packed"]
+
+    files = write_report(rows, tmp_path / "report", viewers=True)
+    text = files.markdown.read_text()
+    assert "## The team" in text
+    section = text[text.index("### team-humans=2: 2 + 2 at n = 4") :]
+    header = section.splitlines()[2]
+    assert "| robot_1 delivered |" in header and "| human_1 rests |" in header
+    assert "| robot_0 rests |" not in header  # a robot's rests are not a human's
+    fifo_line = next(line for line in section.splitlines() if line.startswith("| fifo |"))
+    mean = np.mean([json.loads(r["agents"])[3]["delivered"] for r in two])
+    assert fifo_line.split(" | ")[2 + 3].startswith(f"{mean:.2f} ±")  # human_1 delivered
+    assert (tmp_path / "report" / "team-size.png").is_file()
+    assert any(p.name == "team-size.png" for p in files.figures)
+    assert "(no viewer for a team yet)" in text
+
+
+def test_a_pair_only_allocator_on_a_team_is_refused_naming_the_scenario():
+    with pytest.raises(ExperimentFileError, match=r"allocator 'mcts'.*play a team: fifo"):
+        parse(FILE.replace('name = "fifo"', 'name = "mcts"'))
