@@ -80,3 +80,20 @@ def test_a_team_sweep_runs_stores_each_agent_and_reports(tmp_path):
 def test_a_pair_only_allocator_on_a_team_is_refused_naming_the_scenario():
     with pytest.raises(ExperimentFileError, match=r"allocator 'mcts'.*play a team: fifo"):
         parse(FILE.replace('name = "fifo"', 'name = "mcts"'))
+
+
+def test_the_team_study_file_poses_every_team_with_every_allocator_that_plays_one():
+    from pathlib import Path
+
+    from taskstream.allocators import registered_names
+    from taskstream.allocators.registry import allocator_plays_teams
+    from taskstream.experiments import load
+
+    spec = load(Path(__file__).resolve().parents[2] / "experiments" / "teams.toml", build=False)
+    assert spec.name == "teams" and spec.trials == 50
+    playing = {n for n in registered_names() if allocator_plays_teams(n)}
+    assert {a.name for a in spec.allocators} == playing
+    teams = {(s.config.humans, s.config.robots, s.config.n) for s in spec.scenarios}
+    assert teams == {
+        (h, r, n) for h, r in ((1, 1), (2, 1), (1, 2), (2, 2), (3, 3)) for n in (9, 13)
+    }
