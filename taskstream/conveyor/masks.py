@@ -29,7 +29,19 @@ from numba import njit
 from .config import P_N
 from .constants import step_constants
 from .kernel import can_pickup, can_putdown, rest_destination
-from .layout import BELT, HUMAN_HAS_BOX, HUMAN_POS, ROBOT_HAS_BOX, ROBOT_POS, STATE_SIZE
+from .layout import (
+    AT_HAS_BOX,
+    AT_POS,
+    BELT,
+    HUMAN_HAS_BOX,
+    HUMAN_POS,
+    ROBOT_HAS_BOX,
+    ROBOT_POS,
+    STATE_SIZE,
+    belt_column,
+    human_column,
+    robot_column,
+)
 
 #: Agent codes for `action_mask`.
 ROBOT = 0
@@ -49,17 +61,39 @@ def is_useful(s, agent, action, p):
     """Whether `action` of `agent` in row `s` is in its mask (the rules above)."""
     n = np.int64(p[P_N])
     pos, has_box = agent_place(s, agent)
+    return useful_at(pos, has_box, s[BELT], action, n, step_constants(p))
+
+
+@njit(cache=True, inline="always")
+def useful_at(pos, has_box, belt, action, n, k):
+    """`is_useful` for an agent at `pos` holding `has_box`, the belt's bits `belt` and
+    `p`'s constants `k`: any agent of any team."""
     # A goto to where the agent stands is its one way to stay there when a rest moves it.
-    stays_by_goto = rest_destination(pos, n, step_constants(p)) != pos
+    stays_by_goto = rest_destination(pos, n, k) != pos
     if action < n:
         return pos != action or stays_by_goto
     if action == n:
-        return can_pickup(pos, has_box, s[BELT], n)
+        return can_pickup(pos, has_box, belt, n)
     if action == n + 1:
         return pos != n or stays_by_goto
     if action == n + 2:
         return can_putdown(pos, has_box, n)
     return True
+
+
+@njit(cache=True)
+def team_action_mask(s, p, out):
+    """Write into `out` [agents, n + 4] (int8) every agent's mask, in the joint action's
+    order (robots, then humans), for a team's row `s`."""
+    k = step_constants(p)
+    n, humans, robots = k.n, k.humans, k.robots
+    belt = s[belt_column(humans, robots)]
+    for a in range(robots + humans):
+        column = robot_column(humans, a) if a < robots else human_column(humans, a - robots)
+        pos, has_box = s[column + AT_POS], s[column + AT_HAS_BOX]
+        for action in range(n + 4):
+            out[a, action] = 1 if useful_at(pos, has_box, belt, action, n, k) else 0
+    return out
 
 
 @njit(cache=True)

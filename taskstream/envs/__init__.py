@@ -1,7 +1,8 @@
 """Gymnasium and PettingZoo environments over the conveyor scenario.
 
-`import taskstream.envs` registers "taskstream/Conveyor-v0" and, with the human's
-traits hidden, "taskstream/ConveyorHidden-v0" with Gymnasium, so
+`import taskstream.envs` registers "taskstream/Conveyor-v0", with the human's
+traits hidden "taskstream/ConveyorHidden-v0", and for any team (docs/teams.md)
+"taskstream/TeamConveyor-v0" with Gymnasium, so
 `gymnasium.make("taskstream/Conveyor-v0", n=9)` works after it; without the
 import, `gymnasium.make("taskstream.envs:taskstream/Conveyor-v0")` imports this
 module itself. (Gymnasium 1.x no longer reads plugin entry points, so there is
@@ -17,9 +18,11 @@ import importlib
 
 ENV_ID = "taskstream/Conveyor-v0"
 HIDDEN_ENV_ID = "taskstream/ConveyorHidden-v0"
+TEAM_ENV_ID = "taskstream/TeamConveyor-v0"
 _ENTRY_POINTS = {
     ENV_ID: "taskstream.envs.gym_env:ConveyorEnv",
     HIDDEN_ENV_ID: "taskstream.envs.hidden_gym_env:ConveyorHiddenEnv",
+    TEAM_ENV_ID: "taskstream.envs.team_gym_env:TeamConveyorEnv",
 }
 
 _LAZY = {
@@ -27,21 +30,27 @@ _LAZY = {
     "ConveyorParallelEnv": (".parallel_env", "pettingzoo"),
     "ConveyorHiddenEnv": (".hidden_gym_env", "gym"),
     "ConveyorHiddenParallelEnv": (".hidden_parallel_env", "pettingzoo"),
+    "TeamConveyorEnv": (".team_gym_env", "gym"),
+    "TeamConveyorParallelEnv": (".team_parallel_env", "pettingzoo"),
 }
 
 __all__ = [
     "ENV_ID",
     "HIDDEN_ENV_ID",
+    "TEAM_ENV_ID",
     "ConveyorEnv",
     "ConveyorHiddenEnv",
     "ConveyorHiddenParallelEnv",
     "ConveyorParallelEnv",
+    "TeamConveyorEnv",
+    "TeamConveyorParallelEnv",
     "register",
 ]
 
 
 def register() -> None:
-    """Register ENV_ID and HIDDEN_ENV_ID with Gymnasium (done on import; again is harmless)."""
+    """Register ENV_ID, HIDDEN_ENV_ID and TEAM_ENV_ID with Gymnasium (done on import; again
+    is harmless)."""
     import gymnasium
 
     for env_id, entry_point in _ENTRY_POINTS.items():
