@@ -212,7 +212,7 @@ def run_episode(
             )
             reward = float(kernel.team_step_reward(nxt, params, k))
             info = TeamStepInfo.from_events(events, model.humans, model.robots)
-            indices = tally.indices(actions)
+            indices = model.agent_actions(actions)
         else:
             ra, ha = _joint_indices(model, joint, allocator)
             events = kernel.sample_step(s, nxt, ra, ha, params, outcomes_rng, int(arrival_bits[t]))
@@ -273,14 +273,6 @@ class _AgentTally:
         self.model = model
         self.rest = model.n + 3
         self.rows = {name: [0, 0, 0, 0, 0] for name in model.agent_names}
-
-    def indices(self, packed: int) -> tuple[int, ...]:
-        """Every agent's action index in the joint action's order, from the kernel's packing
-        (humans, then robots)."""
-        m = self.model
-        humans = [int(kernel.agent_value(packed, i)) for i in range(m.humans)]
-        robots = [int(kernel.agent_value(packed, m.humans + j)) for j in range(m.robots)]
-        return tuple(robots + humans)
 
     def add(self, indices: tuple[int, ...], info: TeamStepInfo) -> None:
         robots = self.model.robots

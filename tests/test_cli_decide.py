@@ -58,3 +58,22 @@ def test_bad_states_are_one_line(monkeypatch, capsys, text, says):
     code, _, err = run_main(["decide", "--allocator", "heuristic"], capsys)
     assert code == 2
     assert err.count("\n") == 1 and says in err, err
+
+
+def test_decide_takes_a_teams_state(tmp_path, capsys):
+    config = ts.ConveyorConfig(n=5, humans=2, robots=2)
+    model = ts.ConveyorModel(config)
+    state = ts.TeamState.initial(config).to_dict()
+    state.update(time_step=2, belt=[0, 0, 1, 0, 1])
+    path = tmp_path / "team.json"
+    path.write_text(json.dumps(state))
+    argv = ["decide", str(path), "--allocator", "fifo", "--humans", "2", "--robots", "2",
+            "--n", "5"]  # fmt: skip
+    code, out, err = run_main(argv, capsys)
+    assert code == 0, err
+    answer = json.loads(out)
+    expected = ts.make_allocator("fifo", model).act(model.state_from_dict(state))
+    assert list(answer["actions"]) == ["robot_0", "robot_1", "human_0", "human_1"]
+    assert list(answer["actions"].values()) == [model.action_name(a) for a in expected]
+    code, out, err = run_main(argv[:3] + ["mcts"] + argv[4:], capsys)
+    assert code == 2 and "allocator 'mcts': got 2 humans and 2 robots" in err

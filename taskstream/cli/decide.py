@@ -1,7 +1,9 @@
 """`taskstream decide`: one allocation for a state given as JSON, within a deadline.
 
 For a cell's controller: the state comes in the JSON shape of `ConveyorState.to_dict`
-(a file, or - for standard input), the joint action goes out as one JSON object.
+(a file, or - for standard input), the joint action goes out as one JSON object. For a
+team (`--humans`, `--robots`) the state is a `TeamState`'s JSON and the answer maps
+each agent's name to its action.
 """
 
 from __future__ import annotations
@@ -26,9 +28,10 @@ def add_parser(commands, argv: list[str]) -> None:
     parser = commands.add_parser(
         "decide",
         help="one joint action for a state given as JSON (for a cell's controller)",
-        description="Read a state (the JSON of ConveyorState.to_dict) from STATE or standard "
-        "input and print the allocator's joint action as one JSON object. With mcts, "
-        "--time-limit S answers within about S seconds.",
+        description="Read a state (the JSON of ConveyorState.to_dict, or of TeamState.to_dict "
+        "with --humans / --robots) from STATE or standard input and print the allocator's "
+        "joint action as one JSON object. With mcts, --time-limit S answers within about S "
+        "seconds.",
     )
     parser.add_argument("state", metavar="STATE", nargs="?", default="-",
                         help="a JSON file, or - for standard input (default -)")  # fmt: skip
@@ -49,7 +52,7 @@ def _read_state(path: str) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    config = scenario_from_args(args)
+    config = scenario_from_args(args, teams=True)
     model = ConveyorModel(config)
     try:
         state = model.state_from_dict(_read_state(args.state))
@@ -57,12 +60,17 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"STATE: {err}") from None
     allocator = allocator_from_args(args, model, args.seed)
     tic = time.perf_counter()
-    robot, human = allocator.act(state)
-    answer = {
-        "robot": model.action_name(robot),
-        "human": model.action_name(human),
-        "seconds": round(time.perf_counter() - tic, 6),
-    }
+    joint = allocator.act(state)
+    seconds = round(time.perf_counter() - tic, 6)
+    if model.is_pair:
+        robot, human = joint
+        answer = {"robot": model.action_name(robot), "human": model.action_name(human)}
+    else:
+        chosen = model.agent_actions(model.joint_action(joint))
+        answer = {
+            "actions": dict(zip(model.agent_names, map(model.action_name, chosen), strict=True))
+        }
+    answer["seconds"] = seconds
     stats = getattr(allocator, "last", None)
     if stats is not None:
         answer["iterations"] = stats.iterations

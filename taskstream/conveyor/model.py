@@ -320,6 +320,13 @@ class ConveyorModel:
         kernel_order += [f"robot_{j}" for j in range(self.robots)]
         return sum(indices[a] << (kernel.AGENT_BITS * at) for at, a in enumerate(kernel_order))
 
+    def agent_actions(self, packed: int) -> tuple[int, ...]:
+        """A packed joint action (`joint_action`) unpacked: every agent's action index in
+        the joint action's order, robots first, then humans."""
+        humans = [int(kernel.agent_value(packed, i)) for i in range(self.humans)]
+        robots = [int(kernel.agent_value(packed, self.humans + j)) for j in range(self.robots)]
+        return tuple(robots + humans)
+
     def _team_step(self, state, actions, rng, arrival):
         packed = self.joint_action(actions)
         s = self.encode(state)
