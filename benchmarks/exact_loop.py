@@ -1,7 +1,7 @@
 """The exact solver of this tree against another's, side by side: seconds of one solve.
 
     git worktree add --detach /tmp/old-tree COMMIT
-    python benchmarks/exact_loop.py --old /tmp/old-tree [--repeats 3] [--threads 1]
+    python benchmarks/exact_loop.py --old /tmp/old-tree [--repeats 3] [--threads 1] [--cases solve:5]
 
 Cases: `solve` as `taskstream optimal` runs it (the paper's sequence beside Bernoulli
 arrivals) at n = 5, 6, and `clairvoyant_bound` on the paper's arrivals at n = 5, 7.
@@ -68,10 +68,17 @@ def main() -> None:
     parser.add_argument("--new", type=Path, default=Path(__file__).resolve().parents[1])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, default=1, help="numba threads (default 1)")
+    parser.add_argument(
+        "--cases",
+        nargs="+",
+        default=[f"{case}:{n}" for case, n in CASES],
+        help="CASE:N of solve or bound (default: " + " ".join(f"{c}:{n}" for c, n in CASES) + ")",
+    )
     args = parser.parse_args()
+    cases = [(c.split(":")[0], int(c.split(":")[1])) for c in args.cases]
     trees = {"old": args.old.resolve(), "new": args.new.resolve()}
-    runs = {(case, n, which): [] for case, n in CASES for which in trees}
-    for case, n in CASES:
+    runs = {(case, n, which): [] for case, n in cases for which in trees}
+    for case, n in cases:
         for r in range(args.repeats):
             for which, tree in trees.items():
                 result = _time(tree, case, n, args.threads)
@@ -83,7 +90,7 @@ def main() -> None:
                 )
     print("\n| case | n | old s (CPU) | new s (CPU) | new / old (CPU) | values equal |")
     print("|---|---|---|---|---|---|")
-    for case, n in CASES:
+    for case, n in cases:
         old, new = runs[case, n, "old"], runs[case, n, "new"]
         wall = [statistics.median(r["seconds"] for r in x) for x in (old, new)]
         cpu = [statistics.median(r["cpu"] for r in x) for x in (old, new)]
