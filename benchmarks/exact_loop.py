@@ -1,7 +1,7 @@
 """The exact solver of this tree against another's, side by side: seconds of one solve.
 
     git worktree add --detach /tmp/old-tree COMMIT
-    python benchmarks/exact_loop.py --old /tmp/old-tree [--repeats 3] [--threads 1] [--cases solve:5]
+    python benchmarks/exact_loop.py --old /tmp/old-tree [--repeats 3] [--cases solve:5 bound:7]
 
 Cases: `solve` as `taskstream optimal` runs it (the paper's sequence beside Bernoulli
 arrivals) at n = 5, 6, and `clairvoyant_bound` on the paper's arrivals at n = 5, 7.
