@@ -30,6 +30,7 @@ class FifoAllocator(Allocator):
 
     name = "fifo"
     teams = True
+    PRESETS = {"boxpusher": {}}  # no authors' version: it dispatches under any rules
     OPTION_HELP = {
         "target": "where a box is sought: its 'next_step_cell' or its 'current_cell'",
         "rest_threshold": "a human rests at this tiredness or more (none: never)",
