@@ -322,7 +322,9 @@ def test_a_killed_worker_stops_the_run_in_one_line_and_it_resumes(small_file, cl
             os.kill(workers[0], 9)
             break
         time.sleep(0.02)
-    _, err = run.communicate(timeout=120)
+    # Bounded, with room for a loaded machine: the tests run on every core, and the
+    # surviving worker may be loading the compiled code when the other is killed.
+    _, err = run.communicate(timeout=300)
     assert run.returncode == 2, err
     err = err.strip()
     assert "\n" not in err and "a worker process ended abruptly" in err
