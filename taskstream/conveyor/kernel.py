@@ -341,7 +341,7 @@ def robot_tentative_at(s, column, belt_at, robot_action, robot_dest, k):
     return r_new, r_picks, r_puts
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def apply_outcome(
     s, out, robot_action, human_action, human_failed, human_dest, robot_dest, arrival, p
 ):
@@ -349,15 +349,25 @@ def apply_outcome(
 
     `human_dest` matters only for a human goto that did not fail, `robot_dest`
     only for a robot goto. `out` may be `s` itself: every field is read first.
-
-    Called, not inlined: the exact solvers, the lookahead's backup and the hidden
-    human's solver each call it in several places, and one compiled copy is minutes of
-    compilation saved against a call's cost, small beside their own work per successor
-    (docs/performance.md). The samplers inline the step (`apply_outcome_with`).
     """
     k = step_constants(p)
     return apply_outcome_with(
         s, out, robot_action, human_action, human_failed, human_dest, robot_dest, arrival, p, k
+    )
+
+
+@njit(cache=True)
+def apply_outcome_called(
+    s, out, robot_action, human_action, human_failed, human_dest, robot_dest, arrival, p
+):
+    """`apply_outcome` compiled once and called, not inlined: for callers off the hot path
+    (building the exact solver's tables, the hidden human's belief solver), where each
+    inlined copy of the step is seconds of compilation and a call costs little beside
+    their own work. In the exact solver's successor loop and the lookahead's backup an
+    inlined step is worth 10 to 20% of their time (docs/performance.md), so they keep it.
+    """
+    return apply_outcome(
+        s, out, robot_action, human_action, human_failed, human_dest, robot_dest, arrival, p
     )
 
 

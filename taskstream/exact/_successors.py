@@ -92,7 +92,7 @@ def _human_effects(s, n, p, failed, dest, counts, effect_of, rep_action, rep_cas
     n_effects = 0
     for ha in range(n + 4):
         for i in range(counts[ha]):
-            kernel.apply_outcome(
+            kernel.apply_outcome_called(
                 s, scratch, robot_rests, ha, failed[ha, i] == 1, dest[ha, i], 0, 0, p
             )
             group = n_effects

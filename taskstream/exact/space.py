@@ -134,7 +134,7 @@ def build_space(config: ConveyorConfig) -> StateSpace:
             for human_action in range(n + 4):
                 count = kernel.human_outcomes(s, human_action, p, failed, dest, prob)
                 for k in range(count):
-                    kernel.apply_outcome(
+                    kernel.apply_outcome_called(
                         s, out, rest, human_action, failed[k] == 1, dest[k], 0, 0, p
                     )
                     reached.add((int(out[HUMAN_TIME_SINCE_REST]), int(out[HUMAN_TIREDNESS])))
