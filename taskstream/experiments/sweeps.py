@@ -10,9 +10,10 @@ expands into the product of its lists, one scenario per combination, named after
 then `sweep`'s). The rule that keeps a sweep from being mistaken for a value:
 
 - a key whose value is never a list (every ConveyorConfig field but planner_arrivals,
-  `preset`, `exact`) sweeps when it is given a list;
-- `arrivals` and `planner_arrivals` take lists as values (a 0/1 sequence), so they
-  sweep only inside the `sweep` table, where any sweepable key may also be put;
+  human_traits and robot_traits, `preset`, `exact`) sweeps when it is given a list;
+- `arrivals` and `planner_arrivals` take lists as values (a 0/1 sequence), and so do
+  `human_traits` and `robot_traits` (a table an agent), so they sweep only inside the
+  `sweep` table, where any sweepable key may also be put;
 - `name` and `allocators` never sweep.
 
 A value that is not a number, a boolean or a plain word is named by its position in
@@ -27,7 +28,7 @@ import re
 from dataclasses import dataclass
 
 #: Keys whose own value may be a list: they sweep only inside `sweep = { ... }`.
-LIST_VALUED = ("arrivals", "planner_arrivals")
+LIST_VALUED = ("arrivals", "planner_arrivals", "human_traits", "robot_traits")
 #: Keys that never sweep.
 NEVER_SWEPT = ("name", "allocators", "sweep", "trials")
 _PLAIN = re.compile(r"^[A-Za-z0-9_.+-]+$")

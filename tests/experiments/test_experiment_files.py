@@ -85,7 +85,8 @@ MISTAKES = [
     (
         ('name = "greedy"', 'name = "gredy"'),
         'name = "gredy"',
-        "allocator[1].name: unknown name 'gredy'; allowed: belief-search, fifo, greedy, heuristic, ",
+        "allocator[1].name: unknown name 'gredy'; allowed: belief-search, fifo, greedy, "
+        "heuristic, ",
     ),
     (
         ("rest_threshold = 2.5", "rest_threshold = 2.5, patience = 3"),

@@ -97,3 +97,14 @@ def test_the_team_study_file_poses_every_team_with_every_allocator_that_plays_on
     assert teams == {
         (h, r, n) for h, r in ((1, 1), (2, 1), (1, 2), (2, 2), (3, 3)) for n in (9, 13)
     }
+
+
+def test_a_list_of_trait_tables_is_a_value_not_a_sweep():
+    spec = parse(
+        FILE.replace("humans = [1, 2]", "humans = [2, 3]").replace(
+            "robots = 2", "robots = 2\nhuman_traits = [{}, { lr_bias = 3 }]"
+        )
+    )
+    assert [s.name for s in spec.scenarios] == ["team-humans=2", "team-humans=3"]
+    assert all(s.config.human_of(1).lr_bias == 3 for s in spec.scenarios)
+    assert all(s.config.human_of(0).lr_bias == s.config.lr_bias for s in spec.scenarios)
