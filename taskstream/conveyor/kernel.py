@@ -361,10 +361,11 @@ def apply_outcome_called(
     s, out, robot_action, human_action, human_failed, human_dest, robot_dest, arrival, p
 ):
     """`apply_outcome` compiled once and called, not inlined: for callers off the hot path
-    (building the exact solver's tables, the hidden human's belief solver), where each
-    inlined copy of the step is seconds of compilation and a call costs little beside
-    their own work. In the exact solver's successor loop and the lookahead's backup an
-    inlined step is worth 10 to 20% of their time (docs/performance.md), so they keep it.
+    (building the exact solver's tables and state space), where each inlined copy of the
+    step is seconds of compilation and a call costs little beside their own work. In the
+    exact solver's successor loop, the lookahead's backup and the hidden human's belief
+    solver an inlined step is worth 10 to 20% of their time (docs/performance.md), so
+    they keep it.
     """
     return apply_outcome(
         s, out, robot_action, human_action, human_failed, human_dest, robot_dest, arrival, p

@@ -190,7 +190,7 @@ def expand_human(key, t, n, K, params, prune, sc):
                 continue
             count = kernel.human_outcomes(rows[k], ha, params[k], out_f, out_d, out_p)
             for i in range(count):
-                kernel.apply_outcome_called(
+                kernel.apply_outcome(
                     rows[k], tmp, robot_rests, ha, out_f[i] == 1, out_d[i], 0, 0, params[k]
                 )
                 code = visible_code(tmp, n)
@@ -262,7 +262,7 @@ def child_codes(key, sc, g, f, n, params, r_dest, tmp):
     r_rep_action, r_rep_case = sc[12], sc[13]
     k = g_rep[g]
     ra = r_rep_action[f]
-    kernel.apply_outcome_called(
+    kernel.apply_outcome(
         rows[k], tmp, ra, g_ha[g], g_failed[g] == 1, g_dest[g],
         r_dest[ra, r_rep_case[f]], 0, params[k],
     )  # fmt: skip
