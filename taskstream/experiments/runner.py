@@ -14,6 +14,7 @@ cluster (`ray.init(address=...)`), or on a local Ray started for the run.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import dataclasses
 import datetime
 import json
@@ -555,11 +556,23 @@ def _run_pool(tasks: Iterator[TrialTask], jobs: int, most: int) -> Iterator[Outc
                 try:
                     yield task, future.result(), None
                 except BrokenProcessPool:
+                    _stop_workers(pool)
                     raise _WorkerLostError(task) from None
                 except Exception as err:
                     yield task, None, _describe(err)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _stop_workers(pool: cf.ProcessPoolExecutor) -> None:
+    """Kill a broken pool's surviving workers. A worker killed while the pool starts its
+    others can leave one of them waiting on the task queue for good, and the pool's own
+    clean-up joining it for good (seen on Python 3.11: the run never stopped); killed,
+    `shutdown` returns at once. The pool keeps its processes in `_processes`."""
+    processes = getattr(pool, "_processes", None) or {}
+    for process in list(processes.values()):
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            process.kill()
 
 
 def _next_task(waiting: list[TrialTask], built: set[str], busy: set[str]) -> TrialTask:
