@@ -124,17 +124,9 @@ def start_state(
     `ConveyorState`. A bad one is a ValueError naming the field; so is a key other
     than "state", unless it is one of `ignored`.
     """
-    if options is None:
-        return None
-    if not isinstance(options, Mapping):
-        raise ValueError(f"options: got {options!r}; allowed: None or a dict with key 'state'")
-    unknown = sorted(set(options) - set(RESET_OPTIONS) - set(ignored), key=str)
-    if unknown:
-        raise ValueError(
-            f"options: unknown key(s) {', '.join(map(repr, unknown))}; allowed: 'state' "
-            "(a state as ConveyorState.to_dict() gives it, or a ConveyorState)"
-        )
-    data = options.get("state")
+    data = state_option(
+        options, ignored, "a state as ConveyorState.to_dict() gives it, or a ConveyorState"
+    )
     if data is None:
         return None
     try:
@@ -268,9 +260,24 @@ class EpisodeCore:
         return None
 
 
-def check_render_mode(render_mode: str | None) -> str | None:
-    if render_mode is not None and render_mode not in RENDER_MODES:
+def state_option(options, ignored: tuple[str, ...], what: str):
+    """`options["state"]` of `reset(options=...)`, or None; `options` must be None or a
+    mapping whose keys are "state" or among `ignored` (`what`: the state's forms)."""
+    if options is None:
+        return None
+    if not isinstance(options, Mapping):
+        raise ValueError(f"options: got {options!r}; allowed: None or a dict with key 'state'")
+    unknown = sorted(set(options) - set(RESET_OPTIONS) - set(ignored), key=str)
+    if unknown:
         raise ValueError(
-            f"render_mode: got {render_mode!r}; allowed: None, {', '.join(map(repr, RENDER_MODES))}"
+            f"options: unknown key(s) {', '.join(map(repr, unknown))}; allowed: 'state' ({what})"
+        )
+    return options.get("state")
+
+
+def check_render_mode(render_mode: str | None, modes: tuple[str, ...] = RENDER_MODES) -> str | None:
+    if render_mode is not None and render_mode not in modes:
+        raise ValueError(
+            f"render_mode: got {render_mode!r}; allowed: None, {', '.join(map(repr, modes))}"
         )
     return render_mode

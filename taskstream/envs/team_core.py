@@ -13,8 +13,6 @@ episode reset with seed s follows `ConveyorModel.team_step` driven by
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import numpy as np
 from gymnasium import spaces
 
@@ -33,9 +31,10 @@ from ..conveyor.layout import (
 from ..conveyor.masks import team_action_mask
 from ..conveyor.model import TeamStepInfo
 from ..conveyor.team_state import decode_team
+from .core import state_option
 
-#: The keys `reset(options=...)` accepts.
-RESET_OPTIONS = ("state",)
+#: What a team's env draws: text (the pair's frames are a pair's).
+TEAM_RENDER_MODES = ("ansi",)
 
 
 def team_locations(config: ConveyorConfig) -> int:
@@ -72,17 +71,7 @@ def team_start_state(
 ) -> TeamState | None:
     """The state `reset(options=...)` asks for, checked; None for the scenario's start.
     `options["state"]` is a `TeamState` or its JSON object."""
-    if options is None:
-        return None
-    if not isinstance(options, Mapping):
-        raise ValueError(f"options: got {options!r}; allowed: None or a dict with key 'state'")
-    unknown = sorted(set(options) - set(RESET_OPTIONS) - set(ignored), key=str)
-    if unknown:
-        raise ValueError(
-            f"options: unknown key(s) {', '.join(map(repr, unknown))}; allowed: 'state' "
-            "(a TeamState, or its JSON object)"
-        )
-    data = options.get("state")
+    data = state_option(options, ignored, "a TeamState, or its JSON object")
     if data is None:
         return None
     try:

@@ -9,8 +9,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .core import make_config
-from .team_core import TeamEpisodeCore, team_observation_space, team_start_state
+from .core import check_render_mode, make_config
+from .team_core import (
+    TEAM_RENDER_MODES,
+    TeamEpisodeCore,
+    team_observation_space,
+    team_start_state,
+)
 
 
 class TeamConveyorEnv(gym.Env):
@@ -36,14 +41,12 @@ class TeamConveyorEnv(gym.Env):
     `human_traits`, ...).
     """
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+    metadata = {"render_modes": list(TEAM_RENDER_MODES), "render_fps": 4}
 
     def __init__(
         self, render_mode: str | None = None, *, arrivals="bernoulli", **fields: Any
     ) -> None:
-        if render_mode not in (None, "ansi"):
-            raise ValueError(f"render_mode: got {render_mode!r}; allowed: None, 'ansi'")
-        self.render_mode = render_mode
+        self.render_mode = check_render_mode(render_mode, TEAM_RENDER_MODES)
         self.config = make_config(fields)
         self.core = TeamEpisodeCore(self.config, arrivals)
         self.agent_names = self.core.agents

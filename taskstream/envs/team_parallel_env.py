@@ -10,11 +10,14 @@ from gymnasium import logger, spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from .core import make_config
-from .team_core import TeamEpisodeCore, team_observation_space, team_start_state
-
-#: reset() option keys accepted and ignored (PettingZoo's parallel_api_test passes one).
-IGNORED_RESET_OPTIONS = ("options",)
+from .core import check_render_mode, make_config
+from .parallel_env import IGNORED_RESET_OPTIONS
+from .team_core import (
+    TEAM_RENDER_MODES,
+    TeamEpisodeCore,
+    team_observation_space,
+    team_start_state,
+)
 
 
 class TeamConveyorParallelEnv(ParallelEnv):
@@ -30,7 +33,7 @@ class TeamConveyorParallelEnv(ParallelEnv):
 
     metadata = {
         "name": "taskstream_team_conveyor_v0",
-        "render_modes": ["ansi"],
+        "render_modes": list(TEAM_RENDER_MODES),
         "render_fps": 4,
         "is_parallelizable": True,
     }
@@ -38,9 +41,7 @@ class TeamConveyorParallelEnv(ParallelEnv):
     def __init__(
         self, render_mode: str | None = None, *, arrivals="bernoulli", **fields: Any
     ) -> None:
-        if render_mode not in (None, "ansi"):
-            raise ValueError(f"render_mode: got {render_mode!r}; allowed: None, 'ansi'")
-        self.render_mode = render_mode
+        self.render_mode = check_render_mode(render_mode, TEAM_RENDER_MODES)
         self.config = make_config(fields)
         self.core = TeamEpisodeCore(self.config, arrivals)
         n = self.config.n
