@@ -137,13 +137,14 @@ def run(args: argparse.Namespace) -> int:
 def _print_agents(rows: list[dict], config) -> None:
     """Each agent's share of a team's trials: delivered, rests (a human's) and yields."""
     print(f"  each agent ({config.humans} humans, {config.robots} robots), mean ± 95%:")
-    names = [a["name"] for a in json.loads(rows[0]["agents"])]
+    trials = [json.loads(r["agents"]) for r in rows]
+    names = [a["name"] for a in trials[0]]
     width = max(len(name) for name in names)
     for k, name in enumerate(names):
         figures = []
         for key in ("delivered", "rests", "yields"):
             if key == "rests" and not name.startswith("human"):
                 continue
-            values = [json.loads(r["agents"])[k][key] for r in rows]
+            values = [agents[k][key] for agents in trials]
             figures.append(f"{key} {mean_interval(values).format(2)}")
         print(f"    {name:<{width}}  " + ", ".join(figures))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ...conveyor import ConveyorModel, ConveyorState, kernel
+from ...conveyor import ConveyorModel, ConveyorState
 from ..base import Allocator
 from .choice import (
     BOXPUSHER_GREEDY,
@@ -55,12 +55,10 @@ class RuleAllocator(Allocator):
         """The team's actions, robots first; a robot's random cell drawn in robot order."""
         model = self.model
         packed = team_rule_action(model.encode(state), model.params, self.rule)
-        robots = []
-        for j in range(model.robots):
-            robot = int(kernel.agent_value(packed, model.humans + j))
-            robots.append(int(self.rng.integers(model.n)) if robot == PACKED_RANDOM_CELL else robot)
-        humans = [int(kernel.agent_value(packed, i)) for i in range(model.humans)]
-        return tuple(robots + humans)
+        return tuple(
+            int(self.rng.integers(model.n)) if action == PACKED_RANDOM_CELL else action
+            for action in model.agent_actions(packed)
+        )
 
 
 class HeuristicAllocator(RuleAllocator):
