@@ -226,6 +226,7 @@ def test_an_action_another_worker_finished_never_beats_one_left_unvalued(monkeyp
         (dict(learn_states=1.5), "learn_states: got 1.5; allowed: an integer >= 1"),
         (dict(learn_explore=2), "learn_explore: got 2; allowed: a number from 0 to 1"),
         (dict(learn_seed=-1), "learn_seed: got -1; allowed: an integer >= 0"),
+        (dict(arrival_belief=1.5), "arrival_belief: got 1.5; allowed: a probability from 0"),
         (dict(horizon=2**21), "horizon: got 2097152; allowed for the lookahead: at most"),
         (
             dict(depth=2),
@@ -239,6 +240,33 @@ def test_bad_options_are_refused_in_one_line(options, message):
     model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=horizon))
     with pytest.raises(ValueError, match="^" + re.escape(message)):
         ts.make_allocator("lookahead", model, **options)
+
+
+def test_it_plans_with_the_arrival_belief_it_is_given():
+    """`arrival_belief` replaces the planners' belief in both the learning and the search:
+    on a stream of 0.2 a step, the lookahead told 0.9 decides as the lookahead of a
+    scenario of 0.9 does, told 0.2 as the default does, and the two beliefs differ."""
+    low = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10, p_arrival=0.2))
+    high = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10, p_arrival=0.9))
+    options = dict(deepen=4, **SMALL)
+    told_high = ts.make_allocator("lookahead", low, seed=0, arrival_belief=0.9, **options)
+    told_low = ts.make_allocator("lookahead", low, seed=0, arrival_belief=0.2, **options)
+    own_high = ts.make_allocator("lookahead", high, seed=0, **options)
+    own_low = ts.make_allocator("lookahead", low, seed=0, **options)
+    differ = 0
+    for seed in range(6):
+        for step in ts.run_episode(low, own_low, "bernoulli", seed=seed, trace=True).trace:
+            assert told_high.act(step.state) == own_high.act(step.state)
+            assert told_low.act(step.state) == own_low.act(step.state)
+            differ += own_high.act(step.state) != own_low.act(step.state)
+    assert differ > 0
+
+
+def test_an_arrival_belief_is_refused_beside_a_bursty_planner_model():
+    bursty = {"process": "bursty", "calm": 0.3, "busy": 0.9, "to_busy": 0.2, "to_calm": 0.1}
+    model = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10, planner_arrivals=bursty))
+    with pytest.raises(ValueError, match="^arrival_belief: got 0.5; allowed: none when the"):
+        ts.make_allocator("lookahead", model, arrival_belief=0.5)
 
 
 def test_options_are_listed_with_help():

@@ -16,6 +16,7 @@ is the learnt values'.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import time
@@ -49,6 +50,7 @@ class LookaheadConfig:
     learn_explore: float = 0.3
     learn_seed: int = 0
     workers: int = 1
+    arrival_belief: float | None = None
 
     def __post_init__(self) -> None:
         if self.time_limit is not None and not (
@@ -59,6 +61,13 @@ class LookaheadConfig:
             raise ValueError(f"deepen: got {self.deepen!r}; allowed: an integer >= 0")
         if not (is_int(self.workers) and 1 <= self.workers <= 64):
             raise ValueError(f"workers: got {self.workers!r}; allowed: an integer from 1 to 64")
+        if self.arrival_belief is not None and not (
+            is_real(self.arrival_belief) and 0 <= self.arrival_belief <= 1
+        ):
+            raise ValueError(
+                f"arrival_belief: got {self.arrival_belief!r}; allowed: a probability from 0 "
+                "to 1, or none"
+            )
         check_learning(*self.learning())
 
     def learning(self) -> tuple[int, int, float, int]:
@@ -95,6 +104,8 @@ class LookaheadAllocator(SearchingAllocator):
         "every trial)",
         "workers": "threads deepening actions at once, each taking the next best; the time "
         "budget is the same (without one, the same decisions as one worker)",
+        "arrival_belief": "the chance of an arrival a step that the lookahead learns and plans "
+        "with, in place of the scenario's planners' belief (none: theirs)",
     }
 
     def __init__(self, model: ConveyorModel, seed: int | None = None, **options) -> None:
@@ -102,10 +113,14 @@ class LookaheadAllocator(SearchingAllocator):
         check_known("lookahead", options, LookaheadConfig)
         self.settings = LookaheadConfig(**options)
         _check_horizon(model)
+        _check_belief(model, self.settings.arrival_belief)
         self.horizon = model.config.horizon
         self.rule: RuleSettings = planning_rule(self.horizon)
         """The behaviour policy of the learning's first round."""
-        self.values = learnt_values(model.config, self.rule, self.settings.learning())
+        self.planning = _believed(model.config, self.settings.arrival_belief)
+        """The configuration the values are learnt for and the search plans with."""
+        self._params = ConveyorModel(self.planning).params
+        self.values = learnt_values(self.planning, self.rule, self.settings.learning())
         self.tail = harmonic_tail(self.horizon)
         self._work = backup_work(model.n)
         limit = self.settings.time_limit
@@ -124,8 +139,9 @@ class LookaheadAllocator(SearchingAllocator):
     @classmethod
     def check(cls, model: ConveyorModel, **options) -> None:
         """Raise what building would, without learning (an experiment file's check)."""
-        LookaheadConfig(**options)
+        settings = LookaheadConfig(**options)
         _check_horizon(model)
+        _check_belief(model, settings.arrival_belief)
 
     def __repr__(self) -> str:
         s = self.settings
@@ -142,7 +158,7 @@ class LookaheadAllocator(SearchingAllocator):
         return self._search(row, start, math.inf if limit is None else start + limit)
 
     def _search(self, row: np.ndarray, start: float, deadline: float) -> tuple[int, int]:
-        p, keys = self.model.params, self.values
+        p, keys = self._params, self.values
         q = action_values(row, p, self.horizon, self.tail, *keys, self._work)
         # Human-major, as `best_backup` breaks ties: the lower human action, then robot.
         flat = q.T.ravel()
@@ -242,6 +258,21 @@ def _check_horizon(model: ConveyorModel) -> None:
             f"horizon: got {horizon}; allowed for the lookahead: at most {MAX_HORIZON} "
             "(its learnt values' keys hold the time step)"
         )
+
+
+def _check_belief(model: ConveyorModel, belief: float | None) -> None:
+    if belief is not None and model.config.has_regime:
+        raise ValueError(
+            f"arrival_belief: got {belief!r}; allowed: none when the scenario's planners "
+            "believe a bursty stream (its regime is part of the state)"
+        )
+
+
+def _believed(config, belief: float | None):
+    """`config` with its planners believing Bernoulli(`belief`) arrivals, or itself."""
+    if belief is None:
+        return config
+    return dataclasses.replace(config, p_arrival=float(belief), planner_arrivals=None)
 
 
 LookaheadAllocator.__init__.__signature__ = options_signature(
