@@ -75,5 +75,11 @@ def test_decide_takes_a_teams_state(tmp_path, capsys):
     expected = ts.make_allocator("fifo", model).act(model.state_from_dict(state))
     assert list(answer["actions"]) == ["robot_0", "robot_1", "human_0", "human_1"]
     assert list(answer["actions"].values()) == [model.action_name(a) for a in expected]
-    code, out, err = run_main(argv[:3] + ["mcts"] + argv[4:], capsys)
-    assert code == 2 and "allocator 'mcts': got 2 humans and 2 robots" in err
+    code, out, err = run_main(argv[:3] + ["mcts", "--iterations", "200"] + argv[4:], capsys)
+    assert code == 0, err
+    answer = json.loads(out)
+    assert answer["iterations"] == 200 and list(answer["actions"]) == list(model.agent_names)
+    best = answer["best"][0]
+    assert list(best["actions"]) == list(model.agent_names) and best["visits"] > 0
+    code, out, err = run_main(argv[:3] + ["joint"] + argv[4:], capsys)
+    assert code == 2 and "allocator 'joint': got 2 humans and 2 robots" in err

@@ -74,9 +74,19 @@ def run(args: argparse.Namespace) -> int:
     stats = getattr(allocator, "last", None)
     if stats is not None:
         answer["iterations"] = stats.iterations
-        answer["best"] = [
-            {"robot": r, "human": h, "visits": v, "mean_return": round(m, 4)}
-            for r, h, v, m in stats.best
-        ]
+        if model.is_pair:
+            answer["best"] = [
+                {"robot": r, "human": h, "visits": v, "mean_return": round(m, 4)}
+                for r, h, v, m in stats.best
+            ]
+        else:
+            answer["best"] = [
+                {
+                    "actions": dict(zip(model.agent_names, actions, strict=True)),
+                    "visits": v,
+                    "mean_return": round(m, 4),
+                }
+                for actions, v, m in stats.best
+            ]
     print(json.dumps(answer))
     return 0

@@ -978,10 +978,12 @@ def enumerate_team_outcomes(s, actions, p, arrival, out_states, out_probs, out_e
             return count
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def sample_team_step(s, out, actions, p, rng, arrival):
     """One step of any team, drawing 2 uniforms a human (failure, landing), 1 a robot and
-    1 for the arrival, in that order (docs/scenario.md, "A team"); returns the events."""
+    1 for the arrival, in that order (docs/scenario.md, "A team"); returns the events.
+    Called, not inlined, from compiled code (a team's search): one compiled copy serves
+    every caller, the trials' and the searches'."""
     k = step_constants(p)
     n = k.n
     humans = k.humans

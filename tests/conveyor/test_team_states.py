@@ -479,15 +479,15 @@ TRAITS = (
 )
 
 
-PLAYING = "; the allocators that play a team: fifo, greedy, heuristic, random"
+PLAYING = "; the allocators that play a team: fifo, greedy, heuristic, mcts, random"
 
 
-def test_the_pairs_searches_refuse_a_team():
+def test_the_pair_only_searches_refuse_a_team():
     team = ConveyorModel(ConveyorConfig(humans=2))
     own = ConveyorModel(ConveyorConfig(human_traits=[{"lr_bias": 2}]))
     for model, tail in ((team, TEAM), (own, TRAITS)):
-        with _refused(f"allocator 'mcts': {tail}{PLAYING}"):
-            make_allocator("mcts", model)
+        with _refused(f"allocator 'joint': {tail}{PLAYING}"):
+            make_allocator("joint", model)
         with _refused(f"allocator 'lookahead': {tail}{PLAYING}"):
             taskstream.allocators.check_allocator("lookahead", model)
         with _refused(f"allocator 'joint': {tail}"):

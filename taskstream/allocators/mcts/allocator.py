@@ -6,6 +6,9 @@ discounted rollout of random or heuristic (Algorithm 1) actions. The budget is
 a number of iterations (reproducible: the same seed gives the same decisions)
 or a wall-clock time limit per decision.
 
+A team (docs/teams.md) is searched the same way over its (n + 4)^(K + M) joint actions
+(`team_search.py`).
+
 `preset="boxpusher"` is the search as the paper's code runs it (docs/scenario.md): a
 one-level UCB1 bandit over the root's legal joint actions, each pull scored by one
 undiscounted 20-step rollout after the sampled successor, unpulled arms competing
@@ -22,14 +25,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...conveyor import ConveyorModel
-from ...conveyor.team import require_pair
 from ..base import SearchingAllocator
 from ..checks import check_budget, is_int, is_real
 from ..rules.choice import BOXPUSHER_HEURISTIC, SPEC_HEURISTIC, RuleSettings, changed_options
 from ..rules.heuristic import RULE_OPTION_HELP
 from . import search as search
 from .search import best_root_action, init_tree, run_iterations
-from .tree import SearchTree
+from .team_search import best_team_root_action, run_team_iterations
+from .tree import N_ORDER_OFFSET, ROOT, SearchTree
 
 ROLLOUTS = {"random": search.ROLLOUT_RANDOM, "heuristic": search.ROLLOUT_HEURISTIC}
 #: Which untried joint action a node expands first: the rollout policy's own action
@@ -38,6 +41,9 @@ EXPANSIONS = ("rollout", "random")
 DECISIONS = {"visits": search.DECIDE_VISITS, "mean": search.DECIDE_MEAN}
 #: A timed search reads the clock at least this often (seconds of iterations a chunk).
 CHUNK_SECONDS = 0.001
+#: The most joint actions a team's search indexes (its arm order's arithmetic stays in
+#: int64 below it); 3 humans and 3 robots at n = 13 have 17^6, about 24 million.
+MOST_TEAM_ARMS = 2**31
 
 
 @dataclass(frozen=True)
@@ -141,14 +147,17 @@ class RootStats:
     seconds: float
     nodes: int
     best: tuple[tuple[str, str, int, float], ...]
-    """(robot action, human action, visits, mean discounted return), most visited first."""
+    """(robot action, human action, visits, mean discounted return), most visited first;
+    for a team, (every agent's action in the joint action's order, visits, mean)."""
 
 
 class MctsAllocator(SearchingAllocator):
     """UCB1 tree search over the (n + 4)^2 joint actions (docs/scenario.md, "The paper's
-    allocators"); `preset="boxpusher"` is the authors' one-level bandit."""
+    allocators"), or a team's (n + 4)^(K + M); `preset="boxpusher"` is the authors'
+    one-level bandit."""
 
     name = "mcts"
+    teams = True
     OPTION_HELP = {
         "rollout": "leaf values from 'random' or 'heuristic' (Algorithm 1) rollouts",
         "iterations": "budget per decision in iterations (reproducible); 1000 when neither "
@@ -214,7 +223,6 @@ class MctsAllocator(SearchingAllocator):
         robot_seeks_box: bool = True,
         robot_fallback: str = "random_cell",
     ) -> None:
-        require_pair(model.config, "allocator 'mcts'")  # before the search is built
         self.settings = self._config(
             rollout=rollout,
             iterations=iterations,
@@ -238,8 +246,15 @@ class MctsAllocator(SearchingAllocator):
         self._finishing = 0.0002
         """Seconds that choosing and reporting take after a timed search (smoothed)."""
         self.rule = self.settings.rollout_rule().vector()
-        self.listed = listed_order(model.n)
-        self.tree = SearchTree(iterations + 1 if iterations else 4096)
+        self.team = model.config.has_team_block
+        """Whether the search runs over a team's joint actions (`team_search.py`)."""
+        width = len(model.encode(model.initial_state()))
+        self.tree = SearchTree(iterations + 1 if iterations else 4096, width)
+        if self.team:
+            self.n_joint = team_arms(model)
+            self.stride = 1 if self.settings.floored else coprime_stride(self.n_joint)
+        else:
+            self.listed = listed_order(model.n)
         self.last: RootStats | None = None
         super().__init__(model, seed)
         self._warm_up()
@@ -250,6 +265,8 @@ class MctsAllocator(SearchingAllocator):
         check, so that a run's workers compile it beside other work, not its parent
         alone."""
         cls._config(**options)
+        if model.config.has_team_block:
+            team_arms(model)
 
     @staticmethod
     def _config(**options) -> MctsConfig:
@@ -268,6 +285,13 @@ class MctsAllocator(SearchingAllocator):
         )
         rng, self.rng = self.rng, np.random.default_rng(0)
         try:
+            if self.team:
+                self._run(None, 1)
+                best_team_root_action(
+                    tree.nodes, tree.states, tree.edges, tree.edge_value, self.model.params,
+                    self.opts, self.stride,
+                )  # fmt: skip
+                return
             order = np.arange(k * k, dtype=np.int64)
             self._run(order, 1)
             best_root_action(
@@ -282,8 +306,9 @@ class MctsAllocator(SearchingAllocator):
         budget = f"iterations={s.iterations}" if s.iterations else f"time_limit={s.time_limit}"
         return f"MctsAllocator(n={self.model.n}, rollout={s.rollout!r}, {budget})"
 
-    def search(self, root: np.ndarray, start: float | None = None) -> tuple[int, int]:
-        """Search from a kernel state row; return the joint action as (robot, human) indices.
+    def search(self, root: np.ndarray, start: float | None = None) -> tuple[int, ...]:
+        """Search from a kernel state row; return the joint action as (robot, human) indices,
+        or a team's, one an agent in the joint action's order.
 
         A time budget runs from `start` (default: now) and holds for the whole call: the
         search stops early by the time choosing and reporting took on recent decisions.
@@ -292,8 +317,14 @@ class MctsAllocator(SearchingAllocator):
         tree = self.tree
         k = self.model.n_actions
         start = time.perf_counter() if start is None else start
-        order = self.listed if s.floored else self.rng.permutation(k * k).astype(np.int64)
-        init_tree(tree.nodes, tree.states, tree.counts, root)
+        if self.team:  # each search's own order: the root's first arm drawn
+            order = None
+            init_tree(tree.nodes, tree.states, tree.counts, root)
+            if not s.floored:
+                tree.nodes[ROOT, N_ORDER_OFFSET] = self.rng.integers(self.n_joint)
+        else:
+            order = self.listed if s.floored else self.rng.permutation(k * k).astype(np.int64)
+            init_tree(tree.nodes, tree.states, tree.counts, root)
         done = 0
         if s.iterations is not None:
             tree.ensure(s.iterations + 1)
@@ -314,37 +345,76 @@ class MctsAllocator(SearchingAllocator):
                 rate = chunk / max(now - tic, 1e-9)
                 chunk = int(max(4, min(rate * left, rate * CHUNK_SECONDS)))
         searched = time.perf_counter()
-        joint = int(
-            best_root_action(
-                tree.nodes, tree.states, tree.edges, tree.edge_value, order, self.model.params,
-                self.opts,
-            )
-        )  # fmt: skip
+        joint = int(self._best(order))
         self.last = self._stats(done, time.perf_counter() - start)
         if s.time_limit is not None:  # what choosing and reporting cost, smoothed
             spent = time.perf_counter() - searched
             self._finishing = min(0.8 * self._finishing + 0.2 * spent, s.time_limit / 4)
         self.decisions += 1
         self.iterations_done += done
+        if self.team:
+            return self.model.agent_actions(joint)
         return joint // k, joint % k
 
-    def _run(self, order: np.ndarray, iterations: int) -> None:
+    def _best(self, order: np.ndarray | None) -> int:
+        tree, p = self.tree, self.model.params
+        if self.team:
+            return best_team_root_action(
+                tree.nodes, tree.states, tree.edges, tree.edge_value, p, self.opts, self.stride
+            )
+        return best_root_action(
+            tree.nodes, tree.states, tree.edges, tree.edge_value, order, p, self.opts
+        )
+
+    def _run(self, order: np.ndarray | None, iterations: int) -> None:
         tree = self.tree
+        if self.team:
+            run_team_iterations(
+                tree.nodes, tree.states, tree.edges, tree.edge_value, tree.counts,
+                self.model.params, iterations, self.opts, self.rule, self.stride, self.rng,
+            )  # fmt: skip
+            return
         run_iterations(
             tree.nodes, tree.states, tree.edges, tree.edge_value, tree.counts, order,
             self.model.params, iterations, self.opts, self.rule, self.rng,
         )  # fmt: skip
 
     def _stats(self, iterations: int, seconds: float, top: int = 5) -> RootStats:
-        k = self.model.n_actions
-        names = self.model.action_names
+        model = self.model
+        k = model.n_actions
+        names = model.action_names
         edges = sorted(self.tree.root_edges(), key=lambda e: (-e[1], -e[2]))[:top]
-        return RootStats(
-            iterations=iterations,
-            seconds=seconds,
-            nodes=self.tree.n_nodes,
-            best=tuple((names[a // k], names[a % k], v, m) for a, v, m in edges),
+        if self.team:
+            chosen = [(model.agent_actions(a), v, m) for a, v, m in edges]
+            if model.is_pair:  # a pair with traits of its own: the pair's form
+                best = tuple((names[r], names[h], v, m) for (r, h), v, m in chosen)
+            else:
+                best = tuple((tuple(names[x] for x in a), v, m) for a, v, m in chosen)
+        else:
+            best = tuple((names[a // k], names[a % k], v, m) for a, v, m in edges)
+        return RootStats(iterations=iterations, seconds=seconds, nodes=self.tree.n_nodes, best=best)
+
+
+def team_arms(model: ConveyorModel) -> int:
+    """A team's number of joint actions, (n + 4)^(K + M); refused above MOST_TEAM_ARMS."""
+    config = model.config
+    arms = model.n_actions ** (config.humans + config.robots)
+    if arms > MOST_TEAM_ARMS:
+        raise ValueError(
+            f"allocator 'mcts': got {config.humans} humans and {config.robots} robots at "
+            f"n = {model.n}, {arms:,} joint actions; allowed: at most {MOST_TEAM_ARMS:,} "
+            "(a smaller team or a shorter belt)"
         )
+    return arms
+
+
+def coprime_stride(arms: int) -> int:
+    """A stride that visits every one of `arms` indices once (coprime to `arms`), near the
+    golden section of their number so that successive arms lie far apart."""
+    stride = max(1, round(arms * 0.6180339887))
+    while math.gcd(stride, arms) != 1:
+        stride += 1
+    return stride
 
 
 def listed_order(n: int) -> np.ndarray:

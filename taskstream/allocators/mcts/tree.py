@@ -44,13 +44,15 @@ C_EDGES = 1
 class SearchTree:
     """The arrays of one search, reused from decision to decision and grown on demand."""
 
-    def __init__(self, capacity: int = 1024) -> None:
+    def __init__(self, capacity: int = 1024, width: int = STATE_SIZE) -> None:
+        self.width = width
+        """Columns of a state row: a pair's STATE_SIZE, or a team's."""
         self._allocate(max(int(capacity), 16))
 
     def _allocate(self, capacity: int) -> None:
         self.capacity = capacity
         self.nodes = np.full((capacity, NODE_FIELDS), NONE, dtype=np.int64)  # [N, NODE_FIELDS]
-        self.states = np.zeros((capacity, STATE_SIZE), dtype=np.int64)  # [N, STATE_SIZE]
+        self.states = np.zeros((capacity, self.width), dtype=np.int64)  # [N, width]
         self.edges = np.full((capacity, EDGE_FIELDS), NONE, dtype=np.int64)  # [E, EDGE_FIELDS]
         self.edge_value = np.zeros(capacity, dtype=np.float64)  # [E] sum of returns
         self.counts = np.zeros(2, dtype=np.int64)
