@@ -227,6 +227,14 @@ def test_an_action_another_worker_finished_never_beats_one_left_unvalued(monkeyp
         (dict(learn_explore=2), "learn_explore: got 2; allowed: a number from 0 to 1"),
         (dict(learn_seed=-1), "learn_seed: got -1; allowed: an integer >= 0"),
         (dict(arrival_belief=1.5), "arrival_belief: got 1.5; allowed: a probability from 0"),
+        (
+            dict(arrival_belief={"process": "schedule", "q": [1]}),
+            "arrival_belief.q: unknown key for process 'schedule'; allowed: process, p",
+        ),
+        (
+            dict(arrival_belief={"process": "bursty"}),
+            "arrival_belief: got {'process': 'bursty'}; allowed: a bernoulli or schedule",
+        ),
         (dict(horizon=2**21), "horizon: got 2097152; allowed for the lookahead: at most"),
         (
             dict(depth=2),
@@ -244,13 +252,16 @@ def test_bad_options_are_refused_in_one_line(options, message):
 
 def test_it_plans_with_the_arrival_belief_it_is_given():
     """`arrival_belief` replaces the planners' belief in both the learning and the search:
-    on a stream of 0.2 a step, the lookahead told 0.9 decides as the lookahead of a
-    scenario of 0.9 does, told 0.2 as the default does, and the two beliefs differ."""
+    on a stream of 0.2 a step, the lookahead told 0.9 (or a schedule of 0.9) decides as
+    the lookahead of a scenario of 0.9 does, told 0.2 as the default does, and the two
+    beliefs differ."""
     low = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10, p_arrival=0.2))
     high = ts.ConveyorModel(ts.ConveyorConfig(n=3, horizon=10, p_arrival=0.9))
     options = dict(deepen=4, **SMALL)
     told_high = ts.make_allocator("lookahead", low, seed=0, arrival_belief=0.9, **options)
     told_low = ts.make_allocator("lookahead", low, seed=0, arrival_belief=0.2, **options)
+    schedule = {"process": "schedule", "p": [0.9]}  # a planner model's table: the same belief
+    told_table = ts.make_allocator("lookahead", low, seed=0, arrival_belief=schedule, **options)
     own_high = ts.make_allocator("lookahead", high, seed=0, **options)
     own_low = ts.make_allocator("lookahead", low, seed=0, **options)
     differ = 0
@@ -258,6 +269,7 @@ def test_it_plans_with_the_arrival_belief_it_is_given():
         for step in ts.run_episode(low, own_low, "bernoulli", seed=seed, trace=True).trace:
             assert told_high.act(step.state) == own_high.act(step.state)
             assert told_low.act(step.state) == own_low.act(step.state)
+            assert told_table.act(step.state) == own_high.act(step.state)
             differ += own_high.act(step.state) != own_low.act(step.state)
     assert differ > 0
 

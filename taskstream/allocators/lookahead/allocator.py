@@ -20,6 +20,7 @@ import dataclasses
 import itertools
 import math
 import time
+from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -50,7 +51,7 @@ class LookaheadConfig:
     learn_explore: float = 0.3
     learn_seed: int = 0
     workers: int = 1
-    arrival_belief: float | None = None
+    arrival_belief: object = None
 
     def __post_init__(self) -> None:
         if self.time_limit is not None and not (
@@ -61,12 +62,19 @@ class LookaheadConfig:
             raise ValueError(f"deepen: got {self.deepen!r}; allowed: an integer >= 0")
         if not (is_int(self.workers) and 1 <= self.workers <= 64):
             raise ValueError(f"workers: got {self.workers!r}; allowed: an integer from 1 to 64")
-        if self.arrival_belief is not None and not (
-            is_real(self.arrival_belief) and 0 <= self.arrival_belief <= 1
+        belief = self.arrival_belief
+        if not (belief is None or isinstance(belief, Mapping)) and not (
+            is_real(belief) and 0 <= belief <= 1
         ):
             raise ValueError(
-                f"arrival_belief: got {self.arrival_belief!r}; allowed: a probability from 0 "
-                "to 1, or none"
+                f"arrival_belief: got {belief!r}; allowed: a probability from 0 to 1, a "
+                "table {process = 'bernoulli' | 'schedule', ...} as planner_arrivals takes, "
+                "or none"
+            )
+        if isinstance(belief, Mapping) and belief.get("process") == "bursty":
+            raise ValueError(
+                f"arrival_belief: got {dict(belief)!r}; allowed: a bernoulli or schedule "
+                "process (a bursty one's regime would be a column the scenario's states lack)"
             )
         check_learning(*self.learning())
 
@@ -104,8 +112,9 @@ class LookaheadAllocator(SearchingAllocator):
         "every trial)",
         "workers": "threads deepening actions at once, each taking the next best; the time "
         "budget is the same (without one, the same decisions as one worker)",
-        "arrival_belief": "the chance of an arrival a step that the lookahead learns and plans "
-        "with, in place of the scenario's planners' belief (none: theirs)",
+        "arrival_belief": "the arrivals the lookahead learns and plans with, in place of the "
+        "scenario's planners' belief: a probability a step, or a bernoulli or schedule table "
+        "as planner_arrivals takes (none: the planners')",
     }
 
     def __init__(self, model: ConveyorModel, seed: int | None = None, **options) -> None:
@@ -260,19 +269,31 @@ def _check_horizon(model: ConveyorModel) -> None:
         )
 
 
-def _check_belief(model: ConveyorModel, belief: float | None) -> None:
-    if belief is not None and model.config.has_regime:
+def _check_belief(model: ConveyorModel, belief) -> None:
+    if belief is None:
+        return
+    if model.config.has_regime:
         raise ValueError(
             f"arrival_belief: got {belief!r}; allowed: none when the scenario's planners "
             "believe a bursty stream (its regime is part of the state)"
         )
+    _believed(model.config, belief)
 
 
-def _believed(config, belief: float | None):
-    """`config` with its planners believing Bernoulli(`belief`) arrivals, or itself."""
+def _believed(config, belief):
+    """`config` with its planners believing `belief` (Bernoulli(belief) for a probability,
+    else the planner model the table describes), or `config` itself for none."""
     if belief is None:
         return config
-    return dataclasses.replace(config, p_arrival=float(belief), planner_arrivals=None)
+    if not isinstance(belief, Mapping):
+        return dataclasses.replace(config, p_arrival=float(belief), planner_arrivals=None)
+    try:
+        return dataclasses.replace(config, planner_arrivals=dict(belief))
+    except ValueError as err:
+        message = str(err)
+        if message.startswith("planner_arrivals"):
+            message = "arrival_belief" + message[len("planner_arrivals") :]
+        raise ValueError(message) from None
 
 
 LookaheadAllocator.__init__.__signature__ = options_signature(
