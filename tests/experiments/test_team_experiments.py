@@ -5,6 +5,7 @@ an allocator that plays a pair only is refused in one line naming the scenario."
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -74,7 +75,15 @@ def test_a_team_sweep_runs_stores_each_agent_and_reports(tmp_path):
     assert fifo_line.split(" | ")[2 + 3].startswith(f"{mean:.2f} ±")  # human_1 delivered
     assert (tmp_path / "report" / "team-size.png").is_file()
     assert any(p.name == "team-size.png" for p in files.figures)
-    assert "(no viewer for a team yet)" in text
+    watch = text.split("## Watch a trial")[1].split("\n## ")[0]
+    team_lines = [line for line in watch.splitlines() if line.startswith("| team-humans=")]
+    assert len(team_lines) == 4  # two teams by two allocators, each linked like a pair's
+    for line in team_lines:
+        links = re.findall(r"\]\((viewers/[^)]+\.html)\)", line)
+        assert len(links) == 3, line  # best, median, worst
+        for link in links:
+            viewer = (tmp_path / "report" / link).read_text()
+            assert '"version":2' in viewer and '"stored_total_reward"' in viewer
 
 
 def test_a_pair_only_allocator_on_a_team_is_refused_naming_the_scenario():
@@ -108,3 +117,68 @@ def test_a_list_of_trait_tables_is_a_value_not_a_sweep():
     assert [s.name for s in spec.scenarios] == ["team-humans=2", "team-humans=3"]
     assert all(s.config.human_of(1).lr_bias == 3 for s in spec.scenarios)
     assert all(s.config.human_of(0).lr_bias == s.config.lr_bias for s in spec.scenarios)
+
+
+POPULATION = """
+[experiment]
+name = "drawn-team"
+trials = 4
+seed = 9
+
+[[allocator]]
+name = "heuristic"
+
+[[allocator]]
+name = "fifo"
+
+[[scenario]]
+name = "team"
+n = 5
+horizon = 10
+humans = 2
+human_traits = [{}, { human_follow_prob = 0.9 }]
+population = { lr_bias = { draw = "cells" }, fatigue_rate = { draw = "uniform", low = 0.1, high = 0.6 }, human_follow_prob = { draw = "choice", values = [0.2, 0.4] } }
+"""  # noqa: E501
+
+
+def test_a_population_draws_each_humans_traits_and_every_allocator_meets_that_team(tmp_path):
+    """Each human of a team is drawn in turn, human 0 with a lone human's draws; a trait a
+    human's own table gives stays its own; trial i's team is the same for every
+    allocator, and the stored scenario is the trial's drawn team."""
+    from taskstream.episode import population_stream
+    from taskstream.experiments.runner import trial_config
+
+    spec = parse(POPULATION)
+    scenario = spec.scenarios[0]
+    lone = parse(POPULATION.replace("humans = 2\n", "").replace(
+        'human_traits = [{}, { human_follow_prob = 0.9 }]\n', "")).scenarios[0]  # fmt: skip
+    drawn = [trial_config(scenario, seed) for seed in (11, 12, 13)]
+    for seed, config in zip((11, 12, 13), drawn, strict=True):
+        first, second = config.human_of(0), config.human_of(1)
+        alone = lone.population.draw(lone.config, population_stream(seed))
+        assert (first.lr_bias, first.fatigue_rate, first.human_follow_prob) == (
+            alone.lr_bias, alone.fatigue_rate, alone.human_follow_prob)  # fmt: skip
+        assert second.human_follow_prob == 0.9  # its own, not drawn
+        assert 0.1 <= second.fatigue_rate <= 0.6 and 0 <= second.lr_bias < 5
+        assert trial_config(scenario, seed) == config  # the seed alone decides
+    assert len({c.human_of(1).fatigue_rate for c in drawn}) == 3  # drawn anew each trial
+    assert any(c.human_of(0) != c.human_of(1) for c in drawn)
+
+    path = tmp_path / "r.sqlite"
+    run_experiment(spec, path, jobs=1, progress=False)
+    with ResultStore(path) as store:
+        rows = store.rows("drawn-team")
+    by_trial = {}
+    for row in rows:
+        by_trial.setdefault(row["trial"], set()).add(row["scenario_config"])
+    assert all(len(configs) == 1 for configs in by_trial.values())  # one team a trial
+    stored = ConveyorConfig.from_dict(json.loads(rows[0]["scenario_config"]))
+    assert stored.human_of(1).human_follow_prob == 0.9 and stored.human_traits
+
+
+def test_a_population_of_human_models_is_refused_for_a_team():
+    text = POPULATION.replace(
+        'lr_bias = { draw = "cells" }', 'human = { draw = "choice", values = ["paper"] }'
+    )
+    with pytest.raises(ExperimentFileError, match=r"human: a team's humans share the scenario"):
+        parse(text)

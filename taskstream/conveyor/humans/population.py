@@ -155,6 +155,11 @@ class Population:
         draws = []
         for key, spec in table.items():
             _check_key(key, table, config)
+            if key not in HUMAN_FIELDS and _draws_traits(config):
+                raise ValueError(
+                    f"population.{key}: a team's humans share the scenario's human model; "
+                    f"allowed for a team: keys among {', '.join(HUMAN_FIELDS)}"
+                )
             if not isinstance(spec, dict):
                 raise ValueError(
                     f"population.{key}: got {spec!r}; allowed: a table with draw = "
@@ -185,14 +190,27 @@ class Population:
                     for human in humans if key.startswith("human.") else [config.human]:
                         self.apply(config, {"human": human, key: value})
                 except ValueError as err:
+                    if str(err).startswith("human_traits"):  # a team's human's own traits
+                        raise ValueError(
+                            f"population.{key}.{where}: {value!r} does not fit a human's own "
+                            f"traits ({err})"
+                        ) from None
                     reason = str(err).partition(": ")[2] or str(err)
                     raise ValueError(f"population.{key}.{where}: {reason}") from None
 
     def draw(self, config, rng: np.random.Generator):
-        """The scenario `config` with a human drawn from `rng`: one uniform a key."""
+        """The scenario `config` with a human drawn from `rng`: one uniform a key. A team's
+        humans are drawn each in turn, human 0 first (so its draws are a lone human's),
+        and each drawn value becomes that human's trait, under a trait its own table
+        gives (docs/teams.md)."""
+        drawn = [self._pick(config, rng) for _ in range(config.humans)]
+        if not _draws_traits(config):
+            return self.apply(config, drawn[0])
+        return _with_traits(config, drawn)
+
+    def _pick(self, config, rng: np.random.Generator) -> dict:
         u = rng.random(len(self.draws))
-        values = {key: d.pick(float(u[k]), config) for k, (key, d) in enumerate(self.draws)}
-        return self.apply(config, values)
+        return {key: d.pick(float(u[k]), config) for k, (key, d) in enumerate(self.draws)}
 
     @staticmethod
     def apply(config, values: dict):
@@ -206,6 +224,21 @@ class Population:
 
     def to_spec(self) -> dict:
         return {key: {"draw": _draw_name(d), **_draw_table(d)} for key, d in self.draws}
+
+
+def _draws_traits(config) -> bool:
+    """Whether drawn values become each human's traits (a team, or a pair with traits of
+    its own) rather than the scenario's human fields (a lone human)."""
+    return config.humans > 1 or bool(config.human_traits)
+
+
+def _with_traits(config, drawn: list[dict]):
+    """`config` with human i's drawn values as its traits, under those its table gives."""
+    given = config.human_traits
+    tables = [
+        {**values, **(dict(given[i]) if i < len(given) else {})} for i, values in enumerate(drawn)
+    ]
+    return replace(config, human_traits=tuple(tables))
 
 
 def _check_key(key: str, table: dict, config) -> None:
