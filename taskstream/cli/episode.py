@@ -4,7 +4,9 @@ With --html, --gif or --trace the trial goes to the episode viewer (docs/viewer.
 instead of the terminal. --compare A B runs two allocators on the same trial (same
 seed: the same boxes and draws). Each allocator flag applies to every compared
 allocator that has that option; options written after a name, `mcts,iterations=100`,
-apply to that one alone and override the flags.
+apply to that one alone and override the flags. A team (--humans, --robots, per-agent
+traits) is drawn too: in the viewer as a trace of version 2, in the terminal one line a
+step.
 """
 
 from __future__ import annotations
@@ -101,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(f"--replay: {err}") from None
         records = [None] * len(trials)
     else:
-        model = ConveyorModel(scenario_from_args(args))
+        model = ConveyorModel(scenario_from_args(args, teams=True))
         flags = flag_options(args)
         if args.compare:
             runs = []
@@ -132,7 +134,10 @@ def run(args: argparse.Namespace) -> int:
             trials.append(trial)
             records.append(record)
         if not viewing and len(trials) == 1:
-            _draw_in_terminal(model, records[0])
+            if trials[0].is_team:
+                _draw_team_in_terminal(trials[0], records[0])
+            else:
+                _draw_in_terminal(model, records[0])
             return 0
     horizon = max(len(t.steps) for t in trials)
     if not 0 <= args.step <= horizon:
@@ -178,6 +183,36 @@ def _draw_in_terminal(model: ConveyorModel, record) -> None:
             f"reward {step.reward:+.2f}" + (f"  ({', '.join(events)})" if events else "")
         )
         print(model.render(step.next_state))
+    print()
+    print(
+        f"total reward {record.total_reward:.2f}, packed {record.packed}, missed {record.missed}, "
+        f"arrived {record.arrived}, collisions {record.collisions}, "
+        f"human failures {record.human_failures}, rests {record.human_rests} human + "
+        f"{record.robot_rests} robot"
+    )
+
+
+def _draw_team_in_terminal(trial, record) -> None:
+    """A team's trial as text (render.py draws a pair's grid): each step's actions, reward
+    and events, then where every agent is."""
+
+    def where(state: dict) -> str:
+        agents = [(f"H{i}", h) for i, h in enumerate(state["humans"])]
+        agents += [(f"R{j}", r) for j, r in enumerate(state["robots"])]
+        belt = "".join("X" if bit else "." for bit in state["belt"])
+        placed = "  ".join(f"{who} {a['pos']}{'*' if a['has_box'] else ''}" for who, a in agents)
+        tired = " ".join(f"{h['tiredness']:.2f}" for h in state["humans"])
+        return (
+            f"  t={state['time_step']}  belt {belt}  packed={state['packed']}  "
+            f"missed={state['missed']}  {placed}  tiredness {tired}"
+        )
+
+    print(where(trial.steps[0]["state"]))
+    for step in trial.steps:
+        actions = ", ".join(f"{name} {action}" for name, action in step["actions"].items())
+        events = f"  ({', '.join(step['events'])})" if step["events"] else ""
+        print(f"step {step['step']}: {actions}  ->  reward {step['reward']:+.2f}{events}")
+        print(where(step["next_state"]))
     print()
     print(
         f"total reward {record.total_reward:.2f}, packed {record.packed}, missed {record.missed}, "

@@ -1,15 +1,14 @@
 """The report's links to the episode viewer: per allocator and scenario, a page of its
 best, median and worst trial by total reward, each replayed from its stored seed
-(only these trials are run again, so the store stays small)."""
+(only these trials are run again, so the store stays small). A team's trial is drawn
+as a pair's is (a trace of version 2)."""
 
 from __future__ import annotations
 
-import json
 import re
 import time
 from pathlib import Path
 
-from ..conveyor import ConveyorConfig
 from ..viewer import write_html
 from ..viewer.replay import replay_row
 
@@ -38,9 +37,6 @@ def write_viewers(cells, out: Path) -> tuple[list[list[str]], float, list[str]]:
         for which, trial_row in picks(cell.rows).items():
             key = (cell.scenario, cell.allocator, trial_row["trial"])
             text = f"trial {trial_row['trial']}: {trial_row['total_reward']:.1f}"
-            if _is_team(trial_row):  # the viewer draws a pair yet
-                row.append(f"{text} (no viewer for a team yet)")
-                continue
             if key not in done:
                 trial, same = replay_row(trial_row)
                 name = f"{_slug(cell.scenario)}--{_slug(cell.allocator)}--{which}.html"
@@ -51,8 +47,3 @@ def write_viewers(cells, out: Path) -> tuple[list[list[str]], float, list[str]]:
             row.append(f"[{text}](viewers/{done[key]})")
         table.append(row)
     return table, time.perf_counter() - tic, differ
-
-
-def _is_team(trial_row: dict) -> bool:
-    """Whether the stored trial is a team's (or a pair's with traits of its own)."""
-    return ConveyorConfig.from_dict(json.loads(trial_row["scenario_config"])).has_team_block

@@ -6,6 +6,7 @@ Imports only conveyor, episode and (through the CLI's caller) allocators.
 from .html import page, parting_step, write_html
 from .trace import (
     EVENTS,
+    TEAM_EVENTS,
     RootRecorder,
     TraceFormatError,
     Trial,
@@ -17,6 +18,7 @@ from .trace import (
 
 __all__ = [
     "EVENTS",
+    "TEAM_EVENTS",
     "RootRecorder",
     "TraceFormatError",
     "Trial",

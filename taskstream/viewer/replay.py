@@ -2,7 +2,8 @@
 
 The results store keeps a trial's seed, not its steps; `run_episode` splits the seed
 into the same arrivals, outcome draws and allocator stream, so the replay is the trial
-(for a budget in iterations; a time-limited search may decide otherwise).
+(for a budget in iterations; a time-limited search may decide otherwise). A team's
+trial is replayed the same way, into a trace of version 2.
 """
 
 from __future__ import annotations
@@ -11,7 +12,6 @@ import json
 
 from ..allocators import allocator_observes, make_allocator
 from ..conveyor import ConveyorConfig, ConveyorModel
-from ..conveyor.team import require_pair
 from ..hidden import TraitPrior
 from .trace import Trial, record_trial
 
@@ -19,7 +19,6 @@ from .trace import Trial, record_trial
 def replay_row(row: dict) -> tuple[Trial, bool]:
     """The Trial of a store row, and whether its total reward is the stored one."""
     config = ConveyorConfig.from_dict(json.loads(row["scenario_config"]))
-    require_pair(config, "the viewer")  # it draws a pair yet
     model = ConveyorModel(config)
     options = json.loads(row["allocator_options"])
     prior = None

@@ -5,6 +5,11 @@ the allocator), then one object per step: the state before, the joint action, th
 next state, the reward, the events and the allocator's root statistics (MCTS) or
 null. A file may hold several trials, each a header followed by its steps: a
 comparison is two.
+
+Version 1 is a pair's (`robot_action`, `human_action`, states with `human` and
+`robot`); version 2 a team's (`actions` by agent name, states with lists `humans` and
+`robots`, events per agent), written for every trial run on the team's path: a team,
+or a pair whose agents have traits of their own.
 """
 
 from __future__ import annotations
@@ -14,10 +19,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..conveyor import ConveyorConfig, ConveyorModel, ConveyorState, action_names
-from ..episode import TrialRecord, run_episode
+from ..conveyor.team import agent_names
+from ..conveyor.team_state import TeamState
+from ..episode import TeamTraceStep, TrialRecord, run_episode
 
 FORMAT = "taskstream-trace"
 VERSION = 1
+"""A pair's trace."""
+TEAM_VERSION = 2
+"""A team's trace (or a pair's with traits of its own: the team's path)."""
 
 #: Events in the order the viewer lists them; "drift" and "robot_error" are derived
 #: from the action and where the agent landed, the others are StepInfo's flags.
@@ -37,6 +47,30 @@ EVENTS = (
 HEADER_KEYS = {"format", "version", "config", "arrivals", "seed", "allocator", "steps"}
 STEP_KEYS = {"step", "state", "robot_action", "human_action", "next_state", "reward"}
 STEP_KEYS_ALL = STEP_KEYS | {"events", "root", "total"}
+TEAM_STEP_KEYS = {"step", "state", "actions", "next_state", "reward"}
+TEAM_STEP_KEYS_ALL = TEAM_STEP_KEYS | {"events", "root", "total"}
+
+#: A team's events (version 2): `agent:kind` for each agent's, in this order of kinds
+#: and then of agents (`agent_names`), and the two of the whole step in their place.
+#: "drift" and "robot_error" are derived as the pair's are; the others are TeamStepInfo's.
+TEAM_EVENTS = (
+    "failed",
+    "drift",
+    "robot_error",
+    "yielded",
+    "box_lost",
+    "arrived",
+    "picked",
+    "delivered",
+    "rested",
+)
+STEP_EVENTS = ("box_lost", "arrived")
+"""The team's events of the step as a whole, named without an agent."""
+AGENT_EVENTS = {
+    "human": ("failed", "drift", "yielded", "picked", "delivered", "rested"),
+    "robot": ("robot_error", "yielded", "picked", "delivered"),
+}
+"""The kinds of event each kind of agent can have."""
 
 
 class TraceFormatError(ValueError):
@@ -54,15 +88,23 @@ class Trial:
     def label(self) -> str:
         return self.header["allocator"].get("label") or self.header["allocator"]["name"]
 
+    @property
+    def is_team(self) -> bool:
+        """Whether the steps are a team's (version 2): actions by agent name."""
+        return self.header.get("version") == TEAM_VERSION
+
     def to_json(self) -> dict:
         return {"header": self.header, "steps": self.steps}
 
 
 class RootRecorder:
-    """Wraps an allocator to keep `allocator.last.best` after each `act` (MCTS's root)."""
+    """Wraps an allocator to keep `allocator.last.best` after each `act` (MCTS's root).
+    With `names` (the team's agents, `model.agent_names`) each entry is a team trace's:
+    the actions by agent name."""
 
-    def __init__(self, allocator) -> None:
+    def __init__(self, allocator, names: tuple[str, ...] | None = None) -> None:
         self.allocator = allocator
+        self.names = names
         self.observes = bool(getattr(allocator, "observes", False))
         """Passed on: an allocator for the hidden human is handed observations."""
         self.roots: list[list[dict] | None] = []
@@ -76,15 +118,23 @@ class RootRecorder:
         joint = self.allocator.act(state)
         stats = getattr(self.allocator, "last", None)
         best = getattr(stats, "best", None)
-        self.roots.append(
-            None
-            if best is None
-            else [
-                {"robot": r, "human": h, "visits": int(v), "mean_return": round(float(m), 4)}
-                for r, h, v, m in best
-            ]
-        )
+        self.roots.append(None if best is None else [self._entry(e) for e in best])
         return joint
+
+    def _entry(self, entry) -> dict:
+        if self.names is None:
+            r, h, v, m = entry
+            return {"robot": r, "human": h, "visits": int(v), "mean_return": round(float(m), 4)}
+        # a team's (every action in the names' order, visits, mean); a pair with traits of
+        # its own keeps the pair's (robot, human, visits, mean), robot_0 before human_0 too
+        *actions, v, m = entry
+        if len(actions) == 1 and not isinstance(actions[0], str):
+            actions = list(actions[0])
+        return {
+            "actions": dict(zip(self.names, actions, strict=True)),
+            "visits": int(v),
+            "mean_return": round(float(m), 4),
+        }
 
     def __repr__(self) -> str:
         return repr(self.allocator)
@@ -105,6 +155,37 @@ def events_of(step) -> list[str]:
     return [name for name in EVENTS if name in happened]
 
 
+def team_events_of(step: TeamTraceStep, names: tuple[str, ...]) -> list[str]:
+    """The events of a `TeamTraceStep` (see TEAM_EVENTS): `human_1:failed`, `box_lost`, ..."""
+    info = step.info
+    after = _team_state(step.next_state)
+    happened: set[str] = {e for e in STEP_EVENTS if getattr(info, e)}
+    for name in names:
+        kind, i = name.split("_")[0], int(name.split("_")[1])
+        for event in ("picked", "delivered", "rested", "failed", "yielded"):
+            flags = getattr(info, f"{kind}_{event}", None)
+            if flags is not None and flags[i]:
+                happened.add(f"{name}:{event}")
+        action = step.actions[name]
+        if action.startswith("goto_") and action != "goto_drop":
+            landed = (after.humans if kind == "human" else after.robots)[i].pos
+            stopped = {f"{name}:failed", f"{name}:yielded"} & happened
+            if not stopped and landed != int(action[5:]):
+                happened.add(f"{name}:{'drift' if kind == 'human' else 'robot_error'}")
+    order = []
+    for event in TEAM_EVENTS:
+        if event in STEP_EVENTS:
+            order += [event] if event in happened else []
+        else:
+            order += [f"{n}:{event}" for n in names if f"{n}:{event}" in happened]
+    return order
+
+
+def _team_state(state) -> TeamState:
+    """A team trace's state: a pair's (a pair with traits of its own) as a team of one and one."""
+    return TeamState.from_pair(state) if isinstance(state, ConveyorState) else state
+
+
 def record_trial(
     model: ConveyorModel,
     allocator,
@@ -121,7 +202,8 @@ def record_trial(
     """Run one trial with its trace and root statistics; the Trial and the record.
     `trial` is the trial's index (a recorded stream's trial i runs on stream i mod k);
     `prior` the hidden human's, as `run_episode` takes it."""
-    recorder = RootRecorder(allocator)
+    team = model.config.has_team_block  # run_episode's team path: a version 2 trace
+    recorder = RootRecorder(allocator, model.agent_names if team else None)
     record = run_episode(model, recorder, arrivals, seed=seed, trace=True, trial=trial, prior=prior)
     trial = trial_from_record(
         model,
@@ -147,12 +229,14 @@ def trial_from_record(
     label: str | None = None,
     roots: list | None = None,
 ) -> Trial:
-    """The Trial of a record run with `trace=True`."""
+    """The Trial of a record run with `trace=True`: version 2 where its steps are a team's
+    (`TeamTraceStep`), else the pair's version 1."""
     if record.trace is None:
         raise ValueError("record: no trace; run the episode with trace=True")
+    team = any(isinstance(step, TeamTraceStep) for step in record.trace)
     header = {
         "format": FORMAT,
-        "version": VERSION,
+        "version": TEAM_VERSION if team else VERSION,
         "config": model.config.to_dict(),
         "arrivals": arrivals if isinstance(arrivals, str) else repr(arrivals),
         "seed": record.seed,
@@ -168,6 +252,21 @@ def trial_from_record(
     steps, total = [], 0.0
     for k, step in enumerate(record.trace, start=1):
         total += step.reward
+        root = roots[k - 1] if roots and k - 1 < len(roots) else None
+        if team:
+            steps.append(
+                {
+                    "step": k,
+                    "state": _team_state(step.state).to_dict(),
+                    "actions": dict(step.actions),
+                    "next_state": _team_state(step.next_state).to_dict(),
+                    "reward": step.reward,
+                    "total": total,
+                    "events": team_events_of(step, model.agent_names),
+                    "root": root,
+                }
+            )
+            continue
         steps.append(
             {
                 "step": k,
@@ -178,7 +277,7 @@ def trial_from_record(
                 "reward": step.reward,
                 "total": total,
                 "events": events_of(step),
-                "root": roots[k - 1] if roots and k - 1 < len(roots) else None,
+                "root": root,
             }
         )
     return Trial(header, steps)
@@ -235,8 +334,11 @@ def read_trace(path: str | Path) -> list[Trial]:
 def _check_header(obj: dict, where: str) -> dict:
     if obj.get("format") != FORMAT:
         raise TraceFormatError(f"{where}: format {obj.get('format')!r}; allowed: {FORMAT!r}")
-    if obj.get("version") != VERSION:
-        raise TraceFormatError(f"{where}: version {obj.get('version')!r}; allowed: {VERSION}")
+    if obj.get("version") not in (VERSION, TEAM_VERSION):
+        raise TraceFormatError(
+            f"{where}: version {obj.get('version')!r}; allowed: {VERSION} (a pair's) or "
+            f"{TEAM_VERSION} (a team's)"
+        )
     missing = HEADER_KEYS - set(obj)
     if missing:
         raise TraceFormatError(f"{where}: header lacks {', '.join(sorted(missing))}")
@@ -244,6 +346,11 @@ def _check_header(obj: dict, where: str) -> dict:
         config = ConveyorConfig.from_dict(obj["config"])
     except (TypeError, ValueError) as err:
         raise TraceFormatError(f"{where}: config: {err}") from None
+    if obj["version"] == VERSION and not config.is_pair:
+        raise TraceFormatError(
+            f"{where}: version 1 with {config.humans} humans and {config.robots} robots; "
+            f"allowed: version 1 for a pair, {TEAM_VERSION} for a team"
+        )
     allocator = obj["allocator"]
     if not isinstance(allocator, dict) or not isinstance(allocator.get("name"), str):
         raise TraceFormatError(f"{where}: allocator: allowed: an object with a 'name'")
@@ -257,6 +364,8 @@ def _check_header(obj: dict, where: str) -> dict:
 
 
 def _check_step(obj: dict, trial: Trial, where: str) -> dict:
+    if trial.is_team:
+        return _check_team_step(obj, trial, where)
     missing, extra = STEP_KEYS - set(obj), set(obj) - STEP_KEYS_ALL
     if missing or extra:
         raise TraceFormatError(
@@ -286,3 +395,92 @@ def _check_step(obj: dict, trial: Trial, where: str) -> dict:
     previous = trial.steps[-1]["total"] if trial.steps else 0.0
     obj.setdefault("total", previous + obj["reward"])
     return obj
+
+
+def _check_team_step(obj: dict, trial: Trial, where: str) -> dict:
+    """`_check_step` for version 2: the team's state, actions by name, events per agent."""
+    missing, extra = TEAM_STEP_KEYS - set(obj), set(obj) - TEAM_STEP_KEYS_ALL
+    if missing or extra:
+        raise TraceFormatError(
+            f"{where}: step lacks {sorted(missing)}, unknown {sorted(extra)}; "
+            f"allowed keys: {sorted(TEAM_STEP_KEYS_ALL)}"
+        )
+    expected = len(trial.steps) + 1
+    if obj["step"] != expected:
+        raise TraceFormatError(f"{where}: step {obj['step']!r}; expected {expected}")
+    config = ConveyorConfig.from_dict(trial.header["config"])
+    for key in ("state", "next_state"):
+        if not isinstance(obj[key], dict):
+            raise TraceFormatError(f"{where}: {key}: got {obj[key]!r}; allowed: an object")
+        try:
+            TeamState.from_dict(obj[key], config)
+        except (TypeError, ValueError, KeyError) as err:
+            raise TraceFormatError(f"{where}: {key}: {err}") from None
+    names = agent_names(config.humans, config.robots)
+    _check_actions(obj["actions"], names, config.n, f"{where}: actions")
+    if not isinstance(obj["reward"], (int, float)) or isinstance(obj["reward"], bool):
+        raise TraceFormatError(f"{where}: reward: got {obj['reward']!r}; allowed: a number")
+    events = obj.setdefault("events", [])
+    allowed = team_event_names(names)
+    if isinstance(events, list):
+        unknown = [e for e in events if not isinstance(e, str) or e not in allowed]
+    else:
+        unknown = [events]
+    if unknown:
+        raise TraceFormatError(
+            f"{where}: events: unknown {unknown}; allowed: {', '.join(STEP_EVENTS)} or "
+            f"AGENT:KIND, a human's kind among {', '.join(AGENT_EVENTS['human'])}, a robot's "
+            f"among {', '.join(AGENT_EVENTS['robot'])}"
+        )
+    root = obj.setdefault("root", None)
+    if root is not None:
+        if not isinstance(root, list):
+            raise TraceFormatError(f"{where}: root: got {root!r}; allowed: a list or null")
+        for at, entry in enumerate(root):
+            _check_root_entry(entry, names, config.n, f"{where}: root[{at}]")
+    previous = trial.steps[-1]["total"] if trial.steps else 0.0
+    obj.setdefault("total", previous + obj["reward"])
+    return obj
+
+
+def team_event_names(names: tuple[str, ...]) -> set[str]:
+    """Every event a team of these agents can have (TEAM_EVENTS, `agent:kind`)."""
+    allowed = set(STEP_EVENTS)
+    for name in names:
+        allowed |= {f"{name}:{kind}" for kind in AGENT_EVENTS[name.split("_")[0]]}
+    return allowed
+
+
+def _check_actions(actions, names: tuple[str, ...], n: int, where: str) -> None:
+    if not isinstance(actions, dict):
+        raise TraceFormatError(
+            f"{where}: got {actions!r}; allowed: an object from each agent's name to its action"
+        )
+    missing = [a for a in names if a not in actions]
+    unknown = sorted(str(a) for a in actions if a not in names)
+    if missing or unknown:
+        raise TraceFormatError(
+            f"{where}: missing {missing}, unknown {unknown}; allowed: every agent once "
+            f"({', '.join(names)})"
+        )
+    allowed = action_names(n)
+    for name in names:
+        if actions[name] not in allowed:
+            raise TraceFormatError(
+                f"{where}: {name}: got {actions[name]!r}; allowed: an action name"
+            )
+
+
+def _check_root_entry(entry, names: tuple[str, ...], n: int, where: str) -> None:
+    keys = {"actions", "visits", "mean_return"}
+    if not isinstance(entry, dict) or set(entry) != keys:
+        got = sorted(map(str, entry)) if isinstance(entry, dict) else type(entry).__name__
+        raise TraceFormatError(
+            f"{where}: got {got}; allowed: an object with keys actions, visits, mean_return"
+        )
+    _check_actions(entry["actions"], names, n, f"{where}.actions")
+    visits, mean = entry["visits"], entry["mean_return"]
+    if not isinstance(visits, int) or isinstance(visits, bool) or visits < 0:
+        raise TraceFormatError(f"{where}.visits: got {visits!r}; allowed: an integer >= 0")
+    if not isinstance(mean, (int, float)) or isinstance(mean, bool):
+        raise TraceFormatError(f"{where}.mean_return: got {mean!r}; allowed: a number")

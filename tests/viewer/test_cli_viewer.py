@@ -70,3 +70,39 @@ def test_bad_input_is_one_line(tmp_path, monkeypatch, capsys, argv, message):
     assert main(["episode", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1, err
+
+
+def test_a_teams_html_trace_and_gif(tmp_path, capsys):
+    html, trace, gif = tmp_path / "t.html", tmp_path / "t.jsonl", tmp_path / "t.gif"
+    argv = ["episode", "--humans", "2", "--robots", "3", "--n", "8", "--allocator", "fifo"]
+    argv += ["--html", str(html), "--trace", str(trace), "--gif", str(gif), "--seed", "4"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert f"viewer: {html}" in out and "total reward" in out
+    (trial,) = read_trace(trace)
+    assert trial.header["version"] == 2
+    assert (trial.header["config"]["humans"], trial.header["config"]["robots"]) == (2, 3)
+    assert set(trial.steps[0]["actions"]) == {"robot_0", "robot_1", "robot_2", "human_0", "human_1"}
+    assert '"taskstream-trace"' in html.read_text()
+    with Image.open(gif) as image:
+        assert image.n_frames == len(trial.steps) + 1
+    again = tmp_path / "again.html"
+    assert main(["episode", "--replay", str(trace), "--html", str(again), "--step", "5"]) == 0
+    assert '"start":5' in again.read_text() and '"team":true' in again.read_text()
+
+
+def test_a_teams_trial_in_the_terminal_is_one_line_a_step_and_where_everyone_is(capsys):
+    argv = ["episode", "--humans", "2", "--robots", "2", "--n", "6", "--horizon", "5"]
+    assert main(argv + ["--allocator", "greedy"]) == 0
+    out = capsys.readouterr().out
+    steps = [line for line in out.splitlines() if line.startswith("step ")]
+    assert len(steps) == 5 and all("robot_1 " in s and "human_1 " in s for s in steps)
+    assert out.count("  t=") == 6 and "total reward" in out
+
+
+def test_a_pair_only_allocator_on_a_team_is_one_line(tmp_path, capsys):
+    html = tmp_path / "x.html"
+    argv = ["episode", "--humans", "2", "--compare", "heuristic", "joint", "--html", str(html)]
+    assert main(argv) == 2 and not html.exists()
+    err = capsys.readouterr().err
+    assert "allocator 'joint'" in err and "play a team" in err and err.count("\n") == 1, err
