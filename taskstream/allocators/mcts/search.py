@@ -248,7 +248,14 @@ def _expands(nodes, edges, edge_value, node, state, order, p, n_actions, o):
     With an unpulled floor (the authors' rule), every arm competes at once: an
     unpulled one scores c * sqrt(ln(N + 1) / floor), N + 1 counting from 1.
     """
-    n_arms = _arm_count(state, p, n_actions * n_actions, o)
+    return expands_among(
+        nodes, edges, edge_value, node, _arm_count(state, p, n_actions * n_actions, o), o
+    )
+
+
+@njit(cache=True, inline="always")
+def expands_among(nodes, edges, edge_value, node, n_arms, o):
+    """`_expands` for a node of `n_arms` arms (a pair's or a team's)."""
     tried = nodes[node, N_TRIED]
     visits = nodes[node, N_VISITS]
     floor = o.unpulled_floor
@@ -343,15 +350,21 @@ def run_iterations(nodes, states, edges, edge_value, counts, order, p, iteration
             node = child
         # One rollout call: each call site would compile its own inlined copy of the kernel.
         leaf_value = rollout_value(cur, p, k, n_actions, o, r, rng)
-        # Backup: the leaf, then every edge and node on the path, from the bottom up.
-        nodes[path_nodes[length], N_VISITS] += 1
-        value = leaf_value
-        for i in range(length - 1, -1, -1):
-            value = path_rewards[i] + o.discount * value
-            e = path_edges[i]
-            edges[e, E_VISITS] += 1
-            edge_value[e] += value
-            nodes[path_nodes[i], N_VISITS] += 1
+        back_up(nodes, edges, edge_value, path_nodes, path_edges, path_rewards, length,
+                leaf_value, o.discount)  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def back_up(nodes, edges, edge_value, path_nodes, path_edges, path_rewards, length, leaf, discount):
+    """The backup: the leaf, then every edge and node on the path, from the bottom up."""
+    nodes[path_nodes[length], N_VISITS] += 1
+    value = leaf
+    for i in range(length - 1, -1, -1):
+        value = path_rewards[i] + discount * value
+        e = path_edges[i]
+        edges[e, E_VISITS] += 1
+        edge_value[e] += value
+        nodes[path_nodes[i], N_VISITS] += 1
 
 
 @njit(cache=True)
@@ -363,10 +376,27 @@ def best_root_action(nodes, states, edges, edge_value, order, p, opts):
     counting 0 (the first of them in the root's order).
     """
     o = read_settings(opts)
+    best, best_mean = best_root_edge(nodes, edges, edge_value, o.by_mean)
+    n_actions = np.int64(p[P_N]) + 4
+    root = states[ROOT]
+    if (
+        o.by_mean
+        and best_mean < 0.0
+        and nodes[ROOT, N_TRIED] < _arm_count(root, p, n_actions * n_actions, o)
+    ):
+        action, _ = _peek_untried(nodes, ROOT, root, order, p, n_actions, o)
+        if action != NONE:
+            return action
+    return edges[best, E_ACTION]
+
+
+@njit(cache=True, inline="always")
+def best_root_edge(nodes, edges, edge_value, by_mean):
+    """(the root's edge the search plays, its mean): the most visited, ties to the higher
+    mean; or by mean (ties to the arm tried first), an unpulled arm counting -inf."""
     best = NONE
     best_visits = -1
     best_mean = -np.inf
-    by_mean = o.by_mean
     e = nodes[ROOT, N_FIRST_EDGE]
     while e != NONE:
         visits = edges[e, E_VISITS]
@@ -378,14 +408,4 @@ def best_root_action(nodes, states, edges, edge_value, order, p, opts):
         if better:
             best, best_visits, best_mean = e, visits, mean
         e = edges[e, E_NEXT_EDGE]
-    n_actions = np.int64(p[P_N]) + 4
-    root = states[ROOT]
-    if (
-        by_mean
-        and best_mean < 0.0
-        and nodes[ROOT, N_TRIED] < _arm_count(root, p, n_actions * n_actions, o)
-    ):
-        action, _ = _peek_untried(nodes, ROOT, root, order, p, n_actions, o)
-        if action != NONE:
-            return action
-    return edges[best, E_ACTION]
+    return best, best_mean

@@ -34,23 +34,22 @@ from ...conveyor.kernel import (
 from ...conveyor.layout import belt_column, human_column, robot_column, state_size
 from ..rules.choice import PACKED_RANDOM_CELL, team_rule_action
 from .search import (
-    _arms_allowed,
     _attach_child,
     _find_child,
     _new_edge,
     _new_node,
     _ucb_edge,
+    back_up,
+    best_root_edge,
+    expands_among,
     read_settings,
 )
 from .tree import (
     C_NODES,
     E_ACTION,
-    E_NEXT_EDGE,
-    E_VISITS,
     N_CURSOR,
     N_DEPTH,
     N_FIRST_ACTION,
-    N_FIRST_EDGE,
     N_ORDER_OFFSET,
     N_TRIED,
     N_VISITS,
@@ -178,22 +177,6 @@ def _next_untried(nodes, node, s, p, k, agents, n_joint, stride, o, rule, rng):
     return action
 
 
-@njit(cache=True, inline="always")
-def _expands(nodes, edges, edge_value, node, n_arms, o):
-    """`search._expands` for a node of `n_arms` arms."""
-    tried = nodes[node, N_TRIED]
-    visits = nodes[node, N_VISITS]
-    if tried >= n_arms:
-        return False
-    if o.unpulled_floor <= 0.0:
-        return tried < _arms_allowed(visits, n_arms, o.widening)
-    if tried == 0:
-        return True
-    log_n = math.log(visits + 1)
-    _, best_score = _ucb_edge(nodes, edges, edge_value, node, o.exploration, log_n)
-    return o.exploration * math.sqrt(log_n / o.unpulled_floor) > best_score
-
-
 @njit(cache=True, nogil=True)
 def run_team_iterations(
     nodes, states, edges, edge_value, counts, p, iterations, opts, rule, stride, rng
@@ -219,7 +202,7 @@ def run_team_iterations(
             if nodes[node, N_DEPTH] >= o.max_depth:
                 break
             n_arms = _arm_count(cur, k, agents, k.n + 4, o.legal_only)
-            expanding = _expands(nodes, edges, edge_value, node, n_arms, o)
+            expanding = expands_among(nodes, edges, edge_value, node, n_arms, o)
             if expanding:
                 action = _next_untried(
                     nodes, node, cur, p, k, agents, n_joint, stride, o, rule, rng
@@ -248,14 +231,8 @@ def run_team_iterations(
             action = _rollout_action(cur, p, k, agents, o, rule, rng)
             total += weight * _team_step(cur, action, p, k, rng)
             weight *= o.discount
-        nodes[path_nodes[length], N_VISITS] += 1
-        value = total
-        for i in range(length - 1, -1, -1):
-            value = path_rewards[i] + o.discount * value
-            e = path_edges[i]
-            edges[e, E_VISITS] += 1
-            edge_value[e] += value
-            nodes[path_nodes[i], N_VISITS] += 1
+        back_up(nodes, edges, edge_value, path_nodes, path_edges, path_rewards, length, total,
+                o.discount)  # fmt: skip
     return counts[C_NODES]
 
 
@@ -265,20 +242,7 @@ def best_team_root_action(nodes, states, edges, edge_value, p, opts, stride):
     k = step_constants(p)
     agents = k.humans + k.robots
     o = read_settings(opts)
-    best = NONE
-    best_visits = -1
-    best_mean = -np.inf
-    e = nodes[ROOT, N_FIRST_EDGE]
-    while e != NONE:
-        visits = edges[e, E_VISITS]
-        mean = edge_value[e] / visits if visits > 0 else -np.inf
-        if o.by_mean:
-            better = mean >= best_mean
-        else:
-            better = visits > best_visits or (visits == best_visits and mean > best_mean)
-        if better:
-            best, best_visits, best_mean = e, visits, mean
-        e = edges[e, E_NEXT_EDGE]
+    best, best_mean = best_root_edge(nodes, edges, edge_value, o.by_mean)
     root = states[ROOT]
     n_arms = _arm_count(root, k, agents, k.n + 4, o.legal_only)
     if o.by_mean and best_mean < 0.0 and nodes[ROOT, N_TRIED] < n_arms:
