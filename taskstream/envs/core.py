@@ -135,33 +135,32 @@ def start_state(
             state = data
         else:
             state = ConveyorState.from_dict(data, config)
-        _check_within_horizon(state, config.horizon)
+        held = int(state.human.has_box) + int(state.robot.has_box)
+        seen = state.packed + state.missed + sum(state.belt) + held
+        rests = [("human", state.human.time_since_rest)]
+        check_within_horizon(state.time_step, config.horizon, rests, seen)
     except ValueError as err:
         raise ValueError(f"options['state']: {err}") from None
     return state
 
 
-def _check_within_horizon(state: ConveyorState, horizon: int) -> None:
+def check_within_horizon(time_step: int, horizon: int, rests, seen: int) -> None:
     """A start state must leave a step to take and be reachable in its time_step steps,
-    so that every later observation stays inside the observation space."""
-    t = state.time_step
+    so that every later observation stays inside the observation space. `rests` lists
+    (field, a human's time_since_rest); `seen` counts the boxes packed, missed, on the
+    belt and held."""
+    t = time_step
     if t >= horizon:
         raise ValueError(
             f"time_step: got {t}; allowed: 0 .. {horizon - 1} (a step must remain before "
             f"the horizon, {horizon})"
         )
-    if state.human.time_since_rest > t:
-        raise ValueError(
-            f"human.time_since_rest: got {state.human.time_since_rest}; allowed: 0 .. "
-            f"time_step ({t}), as it grows by at most one a step"
-        )
-    seen = (
-        state.packed
-        + state.missed
-        + sum(state.belt)
-        + int(state.human.has_box)
-        + int(state.robot.has_box)
-    )
+    for field, since in rests:
+        if since > t:
+            raise ValueError(
+                f"{field}.time_since_rest: got {since}; allowed: 0 .. time_step ({t}), as "
+                "it grows by at most one a step"
+            )
     if seen > t:
         raise ValueError(
             f"packed + missed + boxes on the belt + boxes held: got {seen}; allowed: at most "

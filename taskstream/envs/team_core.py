@@ -31,7 +31,7 @@ from ..conveyor.layout import (
 from ..conveyor.masks import team_action_mask
 from ..conveyor.model import TeamStepInfo
 from ..conveyor.team_state import decode_team
-from .core import state_option
+from .core import check_within_horizon, state_option
 
 #: What a team's env draws: text (the pair's frames are a pair's).
 TEAM_RENDER_MODES = ("ansi",)
@@ -77,33 +77,13 @@ def team_start_state(
     try:
         state = data if isinstance(data, TeamState) else TeamState.from_dict(data, config)
         ConveyorModel(config).encode(state)  # checked against the team's rules
-        _check_within_horizon(state, config.horizon)
+        held = sum(int(a.has_box) for a in state.humans + state.robots)
+        seen = state.packed + state.missed + sum(state.belt) + held
+        rests = [(f"humans[{i}]", h.time_since_rest) for i, h in enumerate(state.humans)]
+        check_within_horizon(state.time_step, config.horizon, rests, seen)
     except ValueError as err:
         raise ValueError(f"options['state']: {err}") from None
     return state
-
-
-def _check_within_horizon(state: TeamState, horizon: int) -> None:
-    """A start state must leave a step to take, and be reachable in its time_step steps."""
-    t = state.time_step
-    if t >= horizon:
-        raise ValueError(
-            f"time_step: got {t}; allowed: 0 .. {horizon - 1} (a step must remain before "
-            f"the horizon, {horizon})"
-        )
-    for i, human in enumerate(state.humans):
-        if human.time_since_rest > t:
-            raise ValueError(
-                f"humans[{i}].time_since_rest: got {human.time_since_rest}; allowed: 0 .. "
-                f"time_step ({t}), as it grows by at most one a step"
-            )
-    held = sum(int(a.has_box) for a in state.humans + state.robots)
-    seen = state.packed + state.missed + sum(state.belt) + held
-    if seen > t:
-        raise ValueError(
-            f"packed + missed + boxes on the belt + boxes held: got {seen}; allowed: at most "
-            f"time_step ({t}), as at most one box arrives a step"
-        )
 
 
 class TeamEpisodeCore:
