@@ -207,7 +207,7 @@ def run_episode(
         thinking += time.perf_counter() - tic
         if team:
             actions = _team_action(model, joint, allocator)
-            events = kernel.sample_team_step(
+            events = kernel.team_step_called(
                 s, nxt, actions, params, outcomes_rng, int(arrival_bits[t])
             )
             reward = float(kernel.team_step_reward(nxt, params, k))

@@ -978,12 +978,10 @@ def enumerate_team_outcomes(s, actions, p, arrival, out_states, out_probs, out_e
             return count
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sample_team_step(s, out, actions, p, rng, arrival):
     """One step of any team, drawing 2 uniforms a human (failure, landing), 1 a robot and
-    1 for the arrival, in that order (docs/scenario.md, "A team"); returns the events.
-    Called, not inlined, from compiled code (a team's search): one compiled copy serves
-    every caller, the trials' and the searches'."""
+    1 for the arrival, in that order (docs/scenario.md, "A team"); returns the events."""
     k = step_constants(p)
     n = k.n
     humans = k.humans
@@ -1017,3 +1015,11 @@ def sample_team_step(s, out, actions, p, rng, arrival):
     switched = has_regime(k) and _switch_uniform(u_arrival, p_box, drawn, arrival) < p_switch
     switch_regime_at(out, regime_at, switched)
     return events
+
+
+@njit(cache=True)
+def team_step_called(s, out, actions, p, rng, arrival):
+    """`sample_team_step` as a called function: one compiled copy for the callers that
+    need not inline it (the trials, the environments, a team's search), where each
+    inlined call site would compile its own."""
+    return sample_team_step(s, out, actions, p, rng, arrival)

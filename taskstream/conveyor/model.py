@@ -331,7 +331,7 @@ class ConveyorModel:
         packed = self.joint_action(actions)
         s = self.encode(state)
         out = np.empty_like(s)
-        events = kernel.sample_team_step(s, out, packed, self.params, rng, _arrival_code(arrival))
+        events = kernel.team_step_called(s, out, packed, self.params, rng, _arrival_code(arrival))
         k = kernel.step_constants(self.params)
         return (
             self.decode_as(state, out),

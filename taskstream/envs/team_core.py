@@ -133,7 +133,7 @@ class TeamEpisodeCore:
         except ValueError as err:
             raise ValueError(f"action: {err}") from None
         arrival = int(self.arrival_bits[self.time_step])
-        events = kernel.sample_team_step(self.row, self._next, packed, self.params, rng, arrival)
+        events = kernel.team_step_called(self.row, self._next, packed, self.params, rng, arrival)
         self.row, self._next = self._next, self.row
         reward = float(kernel.team_step_reward(self.row, self.params, self._k))
         return reward, TeamStepInfo.from_events(events, self.config.humans, self.config.robots)

@@ -7,7 +7,7 @@ a node tries its untried arms in the order offset, offset + stride, offset + 2 s
 cycle from the node's own random offset, held in no array. An arm's index counts the
 agents' actions in base n + 4, the kernel's order (humans, then robots); an edge holds
 the joint action packed as the kernel takes it (`kernel.agent_value`). The step
-(`sample_team_step`) and the rule (`team_rule_action`) are called, not inlined: each
+(`kernel.team_step_called`) and the rule (`team_rule_action`) are called, not inlined: each
 inlined call site would compile its own copy (minutes), where called they are the
 trials' and the rule allocators' compiled functions. Everything else
 (selection, widening, the floor, backup, the decision) is the pair's loop's, helper
@@ -28,7 +28,7 @@ from ...conveyor.kernel import (
     can_pickup,
     can_putdown,
     draw_below,
-    sample_team_step,
+    team_step_called,
     team_step_reward,
 )
 from ...conveyor.layout import belt_column, human_column, robot_column, state_size
@@ -115,7 +115,7 @@ def _all_legal(s, k, agents, packed):
 @njit(cache=True, inline="always")
 def _team_step(s, action, p, k, rng):
     """One sampled step of the team, in place, and its reward."""
-    sample_team_step(s, s, action, p, rng, ARRIVAL_RANDOM)
+    team_step_called(s, s, action, p, rng, ARRIVAL_RANDOM)
     return team_step_reward(s, p, k)
 
 
