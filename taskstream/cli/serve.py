@@ -18,8 +18,9 @@ def add_parser(commands, argv: list[str]) -> None:
     parser = commands.add_parser(
         "serve",
         help="serve decisions over HTTP within deadlines (a cell's controller calls it)",
-        description="Run the allocation service: sessions (a scenario and an allocator, "
-        "built once) answer decisions within the deadline each request names, with "
+        description="Run the allocation service: sessions (a scenario, a pair's or a "
+        "team's, and an allocator, built once) answer decisions within the deadline each "
+        "request names, with "
         "Algorithm 1 as the flagged fallback (docs/service.md). Needs "
         "pip install 'taskstream[service]'. Each flag's environment variable is given "
         "in its help; a flag overrides it.",

@@ -1,7 +1,9 @@
 """The HTTP service (FastAPI): sessions, decisions within a deadline, observations.
 
 `create_app(settings)` builds the ASGI app; `taskstream serve` runs it on uvicorn. The
-endpoints and their rules are docs/service.md's.
+endpoints and their rules are docs/service.md's. A session is a pair's or a team's: a
+team's decisions take a `TeamState`'s JSON and name every agent's action (`TeamDecision`),
+a pair's keep their own forms.
 """
 
 from __future__ import annotations
@@ -16,17 +18,22 @@ from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 from datetime import UTC, datetime
 from functools import partial
+from typing import Annotated
 
 import anyio
-from fastapi import FastAPI, Request, Response
+from fastapi import Body, FastAPI, Request, Response
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from ..allocators import HeuristicAllocator
-from ..conveyor import ConveyorModel, ConveyorState
+from ..conveyor import ConveyorConfig, ConveyorModel
 from .errors import RequestError, from_message, unknown_session
 from .models import (
+    STATE_EXAMPLE,
+    TEAM_ACTIONS_EXAMPLE,
+    TEAM_SCENARIO_EXAMPLE,
+    TEAM_STATE_EXAMPLE,
     DecideRequest,
     Decision,
     ErrorBody,
@@ -36,6 +43,7 @@ from .models import (
     SessionCreate,
     SessionInfo,
     SessionList,
+    TeamDecision,
 )
 from .sessions import Session, check_request, parse_observation
 from .settings import ServiceSettings
@@ -81,6 +89,69 @@ _LINKS = {
     },
 }
 _ARRIVAL = "taskstream.arrival"
+#: The bodies of both forms, as the schema's named examples (a pair's, a team's).
+_SESSION_EXAMPLES = {
+    "pair": {
+        "summary": "a pair (one human, one robot)",
+        "value": {
+            "scenario": {"n": 5, "arrivals": "paper"},
+            "allocator": {"name": "mcts", "options": {"iterations": 200}},
+            "seed": 0,
+        },
+    },
+    "team": {
+        "summary": "a team of 2 humans and 2 robots, human_1 with its own lr_bias",
+        "value": {
+            "scenario": TEAM_SCENARIO_EXAMPLE,
+            "allocator": {"name": "heuristic"},
+            "seed": 0,
+        },
+    },
+}
+_DECIDE_EXAMPLES = {
+    "pair": {
+        "summary": "a pair's state (ConveyorState.to_dict)",
+        "value": {"state": STATE_EXAMPLE, "deadline_ms": 50},
+    },
+    "team": {
+        "summary": "a team's state (TeamState.to_dict), of the team session's example",
+        "value": {"state": TEAM_STATE_EXAMPLE, "deadline_ms": 50},
+    },
+}
+_DECISION_EXAMPLES = {
+    "pair": {
+        "summary": "a pair's decision (Decision)",
+        "value": {
+            "robot": "goto_3",
+            "human": "pickup",
+            "fallback": False,
+            "reason": None,
+            "seconds": 0.0412,
+            "search_seconds": 0.0405,
+            "deadline_ms": 50.0,
+            "decision": 17,
+            "explanation": {
+                "iterations": 2210,
+                "seconds": 0.0405,
+                "nodes": 2211,
+                "best": [["goto_3", "pickup", 801, 1.93]],
+            },
+        },
+    },
+    "team": {
+        "summary": "a team's decision (TeamDecision), every agent's action by name",
+        "value": {
+            "actions": TEAM_ACTIONS_EXAMPLE,
+            "fallback": False,
+            "reason": None,
+            "seconds": 0.0011,
+            "search_seconds": 0.0004,
+            "deadline_ms": 50.0,
+            "decision": 1,
+            "explanation": None,
+        },
+    },
+}
 
 
 def _responses(*codes: int) -> dict:
@@ -292,8 +363,9 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
         # Searches on the sessions' threads hand the GIL back often; the event loop,
         # which answers fallbacks at the deadline, then waits little for it.
         sys.setswitchinterval(0.0005)
-        model = ConveyorModel()
-        HeuristicAllocator(model, seed=0).act(model.initial_state())  # compile the fallback
+        for config in (ConveyorConfig(), ConveyorConfig(humans=2, robots=2)):
+            model = ConveyorModel(config)  # compile the fallbacks: a pair's rule, a team's
+            HeuristicAllocator(model, seed=0).act(model.initial_state())
         await anyio.to_thread.run_sync(service.restore_all)
         yield
         service.close()
@@ -304,7 +376,9 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
         summary="Task allocation decisions for a human-robot cell, within a deadline.",
         description="Sessions (one scenario and one allocator, built once), decisions "
         "within a deadline with Algorithm 1 as the flagged fallback, observations for "
-        "the allocators that plan for a hidden human. See docs/service.md.",
+        "the allocators that plan for a hidden human. A session is a pair's (one human, "
+        "one robot) or a team's (`humans`, `robots`): a team's states list its humans and "
+        "robots, and its decisions name every agent's action. See docs/service.md.",
         lifespan=lifespan,
     )
     app.state.service = service
@@ -341,10 +415,13 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
             **_responses(429),
         },
     )
-    async def create_session(body: SessionCreate, response: Response) -> dict:
-        """Make a session: the scenario and allocator are checked as an experiment
-        file's; building (compiling, learning) starts now, and its progress is the
-        session's `status`."""
+    async def create_session(
+        body: Annotated[SessionCreate, Body(openapi_examples=_SESSION_EXAMPLES)],
+        response: Response,
+    ) -> dict:
+        """Make a session, a pair's or a team's (`humans`, `robots`): the scenario and
+        allocator are checked as an experiment file's; building (compiling, learning)
+        starts now, and its progress is the session's `status`."""
         if service.store.count() >= settings.max_sessions:
             raise RequestError(
                 429,
@@ -405,14 +482,24 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
 
     @app.post(
         "/sessions/{session_id}/decide",
-        response_model=Decision,
+        response_model=Decision | TeamDecision,
         operation_id="decide",
-        responses=_responses(404, 409),
+        responses={
+            200: {
+                "description": "a pair's decision (Decision) or a team's (TeamDecision)",
+                "content": {"application/json": {"examples": _DECISION_EXAMPLES}},
+            },
+            **_responses(404, 409),
+        },
     )
-    async def decide(session_id: str, body: DecideRequest, request: Request) -> dict:
-        """The joint action for a state, answered within `deadline_ms` of the request's
-        arrival: the allocator's, or, if it has not answered by then, Algorithm 1's
-        (`fallback: true`)."""
+    async def decide(
+        session_id: str,
+        body: Annotated[DecideRequest, Body(openapi_examples=_DECIDE_EXAMPLES)],
+        request: Request,
+    ) -> dict:
+        """The joint action for a state (a pair's or a team's, as the session is),
+        answered within `deadline_ms` of the request's arrival: the allocator's, or, if it
+        has not answered by then, Algorithm 1's (`fallback: true`)."""
         arrival = request.scope.get(_ARRIVAL, time.perf_counter())
         session = service.session(session_id)
         if body.deadline_ms > settings.max_deadline_ms:
@@ -448,14 +535,13 @@ def create_app(settings: ServiceSettings | None = None) -> FastAPI:
             future.add_done_callback(partial(_count_late, session))
             waited.add_done_callback(_retrieve)  # nobody awaits it any more
         if searched is not None:
-            robot, human = searched.robot, searched.human
+            actions = searched.actions
             session.count(decisions=1, searched=1, add=True)
         else:
-            robot, human = session.fallback(given)
+            actions = session.fallback(given)
             session.count(decisions=1, fallbacks=1, add=True)
         answer = {
-            "robot": robot,
-            "human": human,
+            **_joint(session.model, actions),
             "fallback": searched is None,
             "reason": reason,
             "seconds": round(time.perf_counter() - arrival, 6),
@@ -533,9 +619,18 @@ def _retrieve(future) -> None:
         future.exception()
 
 
+def _joint(model: ConveyorModel, actions: tuple[str, ...]) -> dict:
+    """A decision's actions in the session's form: a pair's `robot` and `human`, a team's
+    `actions` by agent name (as `taskstream decide` prints them)."""
+    if model.is_pair:
+        robot, human = actions
+        return {"robot": robot, "human": human}
+    return {"actions": dict(zip(model.agent_names, actions, strict=True))}
+
+
 def _given(session: Session, body: DecideRequest):
-    """What the allocator decides for: the checked state, or an observing session's
-    last observation."""
+    """What the allocator decides for: the checked state (a pair's or a team's, as the
+    session is), or an observing session's last observation."""
     if session.observes:
         if body.state is not None:
             raise RequestError(
@@ -563,7 +658,7 @@ def _given(session: Session, body: DecideRequest):
             allowed="a state (the JSON of docs/scenario.md)",
         )
     try:
-        return ConveyorState.from_dict(body.state, session.model.config)
+        return session.model.state_from_dict(body.state)
     except ValueError as err:
         raise from_message(422, "state", str(err), {"state": body.state}) from None
     except Exception as err:  # a shape the checks did not expect: still the caller's

@@ -4,6 +4,9 @@ with Client("http://127.0.0.1:8000") as client:
     session = client.create_session({"n": 5}, "mcts", options={"iterations": 200})
     answer = client.decide(session["id"], state, deadline_ms=50)
     answer["robot"], answer["human"], answer["fallback"]
+
+A team's session (`{"humans": 2, "robots": 2}`) takes a TeamState (or its dict) and
+answers `answer["actions"]`, every agent's action by name (robot_0, ..., human_0, ...).
 """
 
 from __future__ import annotations
@@ -106,8 +109,8 @@ class Client:
 
     # --- decisions ------------------------------------------------------------------
     def decide(self, session_id: str, state=None, *, deadline_ms: float = 1000.0) -> dict:
-        """The joint action for `state` (a ConveyorState or its JSON dict; none for a
-        session that observes) within `deadline_ms`."""
+        """The joint action for `state` (a ConveyorState, a team's TeamState, or its JSON
+        dict; none for a session that observes) within `deadline_ms`."""
         body = {"deadline_ms": float(deadline_ms)}
         if state is not None:
             body["state"] = state.to_dict() if hasattr(state, "to_dict") else state

@@ -2,16 +2,19 @@
 
 The scenario, state and observation are open objects here on purpose: their keys and
 rules are the library's (docs/scenario.md, experiment files), checked by the library's
-own code so that a mistake reads as it does on the command line.
+own code so that a mistake reads as it does on the command line. A pair's decision is
+`Decision` (robot, human), a team's `TeamDecision` (every agent's action by name); the
+rest of the two is one set of fields, so that they cannot drift apart.
 """
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, StrictStr
 
-_STATE_EXAMPLE = {
+#: A pair's state (ConveyorState.to_dict), its start under the default scenario.
+STATE_EXAMPLE = {
     "time_step": 0,
     "belt": [0, 0, 0, 0, 0],
     "packed": 0,
@@ -19,6 +22,27 @@ _STATE_EXAMPLE = {
     "human": {"pos": "human_home", "has_box": False, "tiredness": 0.0, "time_since_rest": 0},
     "robot": {"pos": "robot_home", "has_box": False},
 }
+#: A state of a team of 2 humans and 2 robots (TeamState.to_dict): "home" is each agent's own.
+TEAM_STATE_EXAMPLE = {
+    "time_step": 3,
+    "belt": [0, 1, 0, 1, 1],
+    "packed": 0,
+    "missed": 0,
+    "humans": [
+        {"pos": 1, "has_box": False, "tiredness": 1.319, "time_since_rest": 2},
+        {"pos": 4, "has_box": True, "tiredness": 1.319, "time_since_rest": 2},
+    ],
+    "robots": [{"pos": 3, "has_box": False}, {"pos": "home", "has_box": False}],
+}
+#: A team's actions by agent (heuristic's for TEAM_STATE_EXAMPLE under TEAM_SCENARIO_EXAMPLE).
+TEAM_ACTIONS_EXAMPLE = {
+    "robot_0": "pickup",
+    "robot_1": "goto_0",
+    "human_0": "pickup",
+    "human_1": "goto_drop",
+}
+#: The scenario TEAM_STATE_EXAMPLE is a state of.
+TEAM_SCENARIO_EXAMPLE = {"n": 5, "humans": 2, "robots": 2, "human_traits": [{}, {"lr_bias": 3}]}
 
 
 class _Body(BaseModel):
@@ -51,8 +75,9 @@ class SessionCreate(_Body):
         default_factory=dict,
         description="the keys of an experiment file's [[scenario]] table (docs/experiments.md)"
         ", presets included; `name` is optional, and `allocators`, `exact`, `trials` "
-        "belong to experiment files only",
-        examples=[{"n": 5, "arrivals": "paper"}],
+        "belong to experiment files only; `humans`, `robots`, `human_traits`, "
+        "`robot_traits` make a team (docs/teams.md)",
+        examples=[{"n": 5, "arrivals": "paper"}, TEAM_SCENARIO_EXAMPLE],
     )
     allocator: AllocatorChoice
     seed: StrictInt = Field(
@@ -118,7 +143,8 @@ class SessionInfo(BaseModel):
     created: str = Field(description="when it was made (UTC, ISO 8601)")
     configuration: dict[str, Any] = Field(
         description="the request, the full ConveyorConfig, the arrivals' text, the "
-        "allocator's settings"
+        "allocator's settings; a team's also `agents`, its agents' names in the joint "
+        "action's order (robots first), the keys of its decisions' `actions`"
     )
     observes: bool = Field(description="the allocator plans for a hidden human (observe first)")
     counters: Counters
@@ -136,9 +162,11 @@ class DecideRequest(_Body):
 
     state: dict[str, Any] | None = Field(
         default=None,
-        description="the state (the JSON of docs/scenario.md, ConveyorState.to_dict); "
-        "none for a session that observes (it decides for its last observation)",
-        examples=[_STATE_EXAMPLE],
+        description="the state (the JSON of docs/scenario.md): a pair's ConveyorState.to_dict "
+        "(`human`, `robot`), a team's TeamState.to_dict (`humans`, `robots`: lists in order, "
+        "of the session's sizes); none for a session that observes (it decides for its last "
+        "observation)",
+        examples=[STATE_EXAMPLE, TEAM_STATE_EXAMPLE],
     )
     deadline_ms: StrictFloat = Field(
         gt=0,
@@ -149,29 +177,63 @@ class DecideRequest(_Body):
     )
 
 
+# What a pair's and a team's decisions share, field by field, in the answer's order.
+_Fallback = Annotated[
+    bool,
+    Field(
+        description="true: the allocator could not answer in time, and this is Algorithm "
+        "1's choice (the heuristic allocator's rule)"
+    ),
+]
+_Reason = Annotated[
+    Literal["deadline", "building", "failed"] | None,
+    Field(description="why the fallback answered"),
+]
+_Seconds = Annotated[float, Field(description="from the request's arrival to the answer")]
+_SearchSeconds = Annotated[
+    float | None, Field(description="the allocator's own time (null with the fallback)")
+]
+_Count = Annotated[int, Field(description="the session's count of decisions, this one included")]
+
+
 class Decision(BaseModel):
-    """A joint action, who chose it, and why."""
+    """A pair's joint action, who chose it, and why."""
 
     robot: str = Field(description="the robot's action name")
     human: str = Field(description="the human's action name")
-    fallback: bool = Field(
-        description="true: the allocator could not answer in time, and this is Algorithm "
-        "1's choice (the heuristic allocator's rule)"
-    )
-    reason: Literal["deadline", "building", "failed"] | None = Field(
-        default=None, description="why the fallback answered"
-    )
-    seconds: float = Field(description="from the request's arrival to the answer")
-    search_seconds: float | None = Field(
-        default=None, description="the allocator's own time (null with the fallback)"
-    )
+    fallback: _Fallback
+    reason: _Reason = None
+    seconds: _Seconds
+    search_seconds: _SearchSeconds = None
     deadline_ms: float
-    decision: int = Field(description="the session's count of decisions, this one included")
+    decision: _Count
     explanation: dict[str, Any] | None = Field(
         default=None,
         description="the allocator's `last` (e.g. iterations and the best joint actions "
         "with their visits and values); null for allocators that keep none, and with the "
         "fallback",
+    )
+
+
+class TeamDecision(BaseModel):
+    """A team's joint action (every agent's, by name), who chose it, and why."""
+
+    actions: dict[str, str] = Field(
+        description="every agent's action name by the agent's name, in the joint action's "
+        "order: robots first (robot_0, ...), then humans (human_0, ...)",
+        examples=[TEAM_ACTIONS_EXAMPLE],
+    )
+    fallback: _Fallback
+    reason: _Reason = None
+    seconds: _Seconds
+    search_seconds: _SearchSeconds = None
+    deadline_ms: float
+    decision: _Count
+    explanation: dict[str, Any] | None = Field(
+        default=None,
+        description="the allocator's `last`, as for a pair, with `best` as `taskstream "
+        "decide` prints a team's: [{actions: {agent: action}, visits, mean_return}], most "
+        "visited first; null for allocators that keep none, and with the fallback",
     )
 
 

@@ -1,5 +1,10 @@
 """A session: one cell's allocator, built once, asked for decisions within deadlines.
 
+A cell is a pair (one human, one robot: its states and answers keep the pair's forms)
+or a team of K humans and M robots (docs/teams.md), whose states are `TeamState`s and
+whose answers name every agent's action; the allocators that play a team say so
+(`teams = True`), and the experiment files' checker refuses the others.
+
 A session's work (building, deciding, observing, resetting) runs on its own thread, one
 job at a time in the order the requests came, so requests on one session are served in
 order while sessions decide side by side (the compiled searches release the GIL). A
@@ -20,7 +25,7 @@ import numpy as np
 from ..allocators import HeuristicAllocator, registered_names
 from ..conveyor import ConveyorConfig, ConveyorModel, ConveyorState
 from ..conveyor.state import implied_tiredness
-from ..conveyor.team import require_pair
+from ..conveyor.team import agent_names
 from ..experiments.spec import (
     AllocatorSpec,
     ExperimentFileError,
@@ -30,7 +35,7 @@ from ..experiments.spec import (
 )
 from ..hidden import BeliefFilter, Observation
 from .errors import RequestError, from_message, join, value_at
-from .workers import Recipe, ThreadRunner, jsonable
+from .workers import Recipe, ThreadRunner, joint_names, jsonable
 
 #: Scenario keys of experiment files that mean nothing for one session.
 EXPERIMENT_ONLY_KEYS = ("allocators", "exact", "trials")
@@ -54,16 +59,21 @@ class SessionRequest:
         return observes(self.allocator.name)
 
     def configuration(self) -> dict:
-        """What `GET /sessions/{id}` shows: the request and the configuration it makes."""
-        return {
+        """What `GET /sessions/{id}` shows: the request and the configuration it makes; a
+        team's also names its agents, the keys of its decisions' `actions`."""
+        config = self.scenario.config
+        shown = {
             "scenario": self.body.get("scenario", {}),
             "allocator": self.body["allocator"],
             "seed": self.seed,
-            "config": self.scenario.config.to_dict(),
+            "config": config.to_dict(),
             "arrivals": self.scenario.arrivals,
             "settings": self.allocator.settings(),
             "observes": self.observes,
         }
+        if not config.is_pair:
+            shown["agents"] = list(agent_names(config.humans, config.robots))
+        return shown
 
 
 def check_request(body: dict, modules: tuple[str, ...] = ()) -> SessionRequest:
@@ -115,7 +125,18 @@ def check_request(body: dict, modules: tuple[str, ...] = ()) -> SessionRequest:
             allowed="one scenario",
             got=scenario,
         )
-    return SessionRequest(body, spec.scenarios[0], spec.allocators[0], int(body.get("seed", 0)))
+    made = spec.scenarios[0]
+    if made.hidden is not None and made.config.has_team_block:
+        # run_episode's rule: a team's humans (and a pair with traits of its own) are seen.
+        raise RequestError(
+            422,
+            "scenario.hidden",
+            "scenario.hidden: a hidden human's trial is a pair's; allowed: a pair without "
+            "human_traits or robot_traits (a team's humans are seen)",
+            allowed="a pair without human_traits or robot_traits",
+            got=scenario.get("hidden"),
+        )
+    return SessionRequest(body, made, spec.allocators[0], int(body.get("seed", 0)))
 
 
 def _check_import_path(name: str, modules: tuple[str, ...]) -> None:
@@ -246,7 +267,6 @@ class Session:
         self.request = request
         self.created = created
         config: ConveyorConfig = request.scenario.config
-        require_pair(config, "scenario")  # the service's allocators are a pair's yet
         self.model = ConveyorModel(config)
         self.observes = request.observes
         self.fallback_rule = HeuristicAllocator(self.model, seed=request.seed)
@@ -301,11 +321,11 @@ class Session:
             self.pending = None
         return self.runner.submit("decide", given)
 
-    def fallback(self, given) -> tuple[str, str]:
-        """Algorithm 1's joint action for what the decision was asked about."""
+    def fallback(self, given) -> tuple[str, ...]:
+        """Algorithm 1's joint action for what the decision was asked about: every agent's
+        action name in the joint action's order (a pair's: robot, human)."""
         state = _fallback_state(given, self.model) if self.observes else given
-        robot, human = self.fallback_rule.act(state)
-        return self.model.action_name(robot), self.model.action_name(human)
+        return joint_names(self.model, self.fallback_rule.act(state))
 
     def submit_reset(self, seed: int | None) -> Future:
         """Queue a new trial: the allocator reseeded (default: the session's seed)."""

@@ -46,12 +46,12 @@ class Recipe:
     seed: int
 
 
-@dataclass
+@dataclass(frozen=True)
 class Searched:
     """The allocator's own answer to one decision."""
 
-    robot: str
-    human: str
+    actions: tuple[str, ...]
+    """Every agent's action name in the joint action's order (a pair's: robot, human)."""
     seconds: float
     explanation: dict | None
 
@@ -78,10 +78,11 @@ class Engine:
             **dict(recipe.options),
         )
         # One decision now, then a reset: whatever compiles at a first call does so here,
-        # not in a decision's time; a reset makes the allocator as it was built.
+        # not in a decision's time, and an answer of the wrong shape (a pair's for a team)
+        # fails the build; a reset makes the allocator as it was built.
         state = self.model.initial_state()
         seen = Observation.from_state(self.model, state) if recipe.prior is not None else state
-        self.allocator.act(seen)
+        joint_names(self.model, self.allocator.act(seen))
         self.reset(recipe.seed)
         return time.perf_counter() - tic
 
@@ -89,13 +90,12 @@ class Engine:
         if self.allocator is None:
             raise RuntimeError("the allocator is not built")
         tic = time.perf_counter()
-        robot, human = self.allocator.act(given)
+        joint = self.allocator.act(given)
         seconds = time.perf_counter() - tic
         return Searched(
-            self.model.action_name(robot),
-            self.model.action_name(human),
+            joint_names(self.model, joint),
             seconds,
-            explanation(getattr(self.allocator, "last", None)),
+            explanation(getattr(self.allocator, "last", None), self.model),
         )
 
     def reset(self, seed: int) -> None:
@@ -109,11 +109,44 @@ class Engine:
         self.allocator = None
 
 
-def explanation(last) -> dict | None:
-    """An allocator's `last` (its statistics of the last decision) as JSON."""
+def joint_names(model: ConveyorModel, joint) -> tuple[str, ...]:
+    """An allocator's joint action as action names in the joint action's order: a pair's
+    (robot, human) as it gives them; a team's through the model's packing, which checks
+    it (every agent once, in order or by name) and says what is wrong in one line."""
+    if model.is_pair:
+        robot, human = joint
+        return model.action_name(robot), model.action_name(human)
+    chosen = model.agent_actions(model.joint_action(joint))
+    return tuple(model.action_name(a) for a in chosen)
+
+
+def explanation(last, model: ConveyorModel | None = None) -> dict | None:
+    """An allocator's `last` (its statistics of the last decision) as JSON; a team's
+    `best` as `taskstream decide` prints it, each agent's action by name."""
     if last is None or not dataclasses.is_dataclass(last):
         return None
-    return jsonable(dataclasses.asdict(last))
+    data = jsonable(dataclasses.asdict(last))
+    if model is not None and not model.is_pair and isinstance(data.get("best"), list):
+        data["best"] = team_best(data["best"], model.agent_names)
+    return data
+
+
+def team_best(best: list, names: tuple[str, ...]) -> list:
+    """[[actions, visits, mean], ...] as [{actions: {agent: action}, visits, mean_return}];
+    a list of another shape (a user's allocator's own) is left as it is."""
+    fits = all(
+        isinstance(entry, list)
+        and len(entry) == 3
+        and isinstance(entry[0], list)
+        and len(entry[0]) == len(names)
+        for entry in best
+    )
+    if not fits:
+        return best
+    return [
+        {"actions": dict(zip(names, actions, strict=True)), "visits": visits, "mean_return": mean}
+        for actions, visits, mean in best
+    ]
 
 
 def jsonable(value):
