@@ -358,8 +358,8 @@ class _Checker:
         table = variant.table
         swept = f" (in {name!r})" if variant.coordinates else ""
 
-        def fail(key: str | None, message: str):
-            self.fail(path + (variant.key_path(key) if key else ()), message + swept)
+        def fail(key: str | None, message: str, below: tuple = ()):
+            self.fail(path + (variant.key_path(key) + below if key else ()), message + swept)
 
         fields = {k: v for k, v in table.items() if k not in SCENARIO_KEYS + SCENARIO_LATE_KEYS}
         preset = table.get("preset")
@@ -369,8 +369,13 @@ class _Checker:
             config = ConveyorConfig.preset(preset or "spec", **fields)
         except ValueError as err:
             key, _, reason = str(err).partition(": ")
-            key = key.split(".")[0]
-            fail(key if key in fields else None, reason if reason else str(err))
+            # "human_traits[1].lr_bias" is the key human_traits, then [1], then lr_bias.
+            parts = tuple(
+                int(part[1:-1]) if part.startswith("[") else part
+                for part in re.findall(r"\[\d+\]|[^.\[\]]+", key)
+            )
+            known = bool(parts) and parts[0] in fields and bool(reason)
+            fail(parts[0] if known else None, reason if known else str(err), parts[1:])
         arrivals = self.arrivals(table.get("arrivals", "bernoulli"), config, fail)
         population = None
         if "population" in table:

@@ -182,3 +182,12 @@ def test_a_population_of_human_models_is_refused_for_a_team():
     )
     with pytest.raises(ExperimentFileError, match=r"human: a team's humans share the scenario"):
         parse(text)
+
+
+def test_a_bad_trait_is_named_by_its_whole_path():
+    text = POPULATION.replace("human_follow_prob = 0.9 }]", "lr_bias = 9 }]")
+    with pytest.raises(
+        ExperimentFileError,
+        match=re.escape("scenario[0].human_traits[1].lr_bias: got 9; allowed: an integer from 0"),
+    ):
+        parse(text)
