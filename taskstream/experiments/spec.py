@@ -375,12 +375,16 @@ class _Checker:
                 for part in re.findall(r"\[\d+\]|[^.\[\]]+", key)
             )
             known = bool(parts) and parts[0] in fields and bool(reason)
+            if known and variant.key_path(parts[0])[0] == "sweep":  # which value: not known
+                fail(parts[0], f"{key[len(parts[0]) :].lstrip('.')}: {reason}")
             fail(parts[0] if known else None, reason if known else str(err), parts[1:])
         arrivals = self.arrivals(table.get("arrivals", "bernoulli"), config, fail)
         population = None
         if "population" in table:
             try:
-                population = Population.from_table(table["population"], config)
+                population = Population.from_table(
+                    table["population"], config, table.get("human_traits")
+                )
             except ValueError as err:
                 message = str(err).removeprefix("population.").removeprefix("population: ")
                 fail("population", message)

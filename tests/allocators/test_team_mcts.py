@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -37,6 +39,7 @@ def test_every_arm_is_tried_once_before_any_twice():
 def test_the_stride_is_coprime_to_the_number_of_arms(arms):
     stride = coprime_stride(arms)
     assert 1 <= stride < max(arms, 2)
+    assert math.gcd(stride, arms) == 1  # so i * stride mod arms visits every arm once
     assert len({(i * stride) % arms for i in range(min(arms, 5000))}) == min(arms, 5000)
 
 
@@ -62,8 +65,9 @@ def test_legal_only_tries_only_legal_joint_actions_and_all_of_them():
     root = [a for a, _, _ in allocator.tree.root_edges()]
     assert len(root) == len(set(root)) == legal
     for packed in root:
-        _, first, second = model.agent_actions(packed)  # robots first
+        robot, first, second = model.agent_actions(packed)  # robots first
         assert first != model.n + 2 and second != model.n  # the illegal ones left out
+        assert robot != model.n + 2  # the robot holds nothing: no putdown
 
 
 def test_same_seed_same_decisions_and_a_tuple_an_agent():

@@ -191,3 +191,26 @@ def test_a_bad_trait_is_named_by_its_whole_path():
         match=re.escape("scenario[0].human_traits[1].lr_bias: got 9; allowed: an integer from 0"),
     ):
         parse(text)
+
+
+def test_a_trait_written_in_a_humans_table_is_never_drawn_even_at_the_scenarios_value():
+    """human_follow_prob = 0.5 is the scenario's own value, so the configuration keeps no
+    table for it; the population still leaves it to the human who was given it, in a
+    team and for a lone human alike."""
+    from taskstream.experiments.runner import trial_config
+
+    draws = 'population = { human_follow_prob = { draw = "uniform", low = 0.1, high = 0.3 } }'
+    lines = POPULATION.splitlines()
+    text = "\n".join(draws if line.startswith("population = ") else line for line in lines)
+    team = parse(text.replace("human_follow_prob = 0.9 }", "human_follow_prob = 0.5 }"))
+    lone = parse(
+        text.replace("humans = 2\n", "").replace(
+            "human_traits = [{}, { human_follow_prob = 0.9 }]",
+            "human_traits = [{ human_follow_prob = 0.5 }]",
+        )
+    )
+    for seed in (3, 4):
+        config = trial_config(team.scenarios[0], seed)
+        assert config.human_of(1).human_follow_prob == 0.5
+        assert 0.1 <= config.human_of(0).human_follow_prob <= 0.3
+        assert trial_config(lone.scenarios[0], seed).human_of(0).human_follow_prob == 0.5

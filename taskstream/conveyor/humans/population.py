@@ -143,11 +143,15 @@ class Population:
     """The human's drawn parameters: (key, distribution) pairs in the table's order."""
 
     draws: tuple[tuple[str, Choice | Cells | Uniform], ...]
+    kept: tuple[frozenset, ...] = ()
+    """Per human, the traits its own table gives as written (the config keeps only those
+    that differ from the scenario's): a draw never replaces them."""
 
     @classmethod
-    def from_table(cls, table, config) -> Population:
+    def from_table(cls, table, config, given_traits=None) -> Population:
         """Read and check a population against the scenario `config` it draws humans for;
-        a mistake is one line naming `population.<key>`."""
+        a mistake is one line naming `population.<key>`. `given_traits`: the scenario's
+        `human_traits` as written, whose every trait stays the human's own."""
         if not isinstance(table, dict) or not table:
             raise ValueError(
                 f"population: got {table!r}; allowed: a table of parameter = {{ draw = ... }}"
@@ -175,7 +179,8 @@ class Population:
                     f"population.{key}.draw: got 'cells'; allowed: 'cells' for lr_bias only"
                 )
             draws.append((key, draw))
-        population = cls(tuple(draws))
+        kept = tuple(frozenset(t) for t in given_traits or () if isinstance(t, dict))
+        population = cls(tuple(draws), kept)
         population._check_against(config)
         return population
 
@@ -204,6 +209,8 @@ class Population:
         and each drawn value becomes that human's trait, under a trait its own table
         gives (docs/teams.md)."""
         drawn = [self._pick(config, rng) for _ in range(config.humans)]
+        for i, own in enumerate(self.kept[: config.humans]):
+            drawn[i] = {k: v for k, v in drawn[i].items() if k not in own}
         if not _draws_traits(config):
             return self.apply(config, drawn[0])
         return _with_traits(config, drawn)
