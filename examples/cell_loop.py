@@ -4,10 +4,12 @@ Start the service (`taskstream serve`) in one terminal, then run this in another
 
     python examples/cell_loop.py --allocator heuristic --seed 7
     python examples/cell_loop.py --allocator mcts --options '{"iterations": 300}'
+    python examples/cell_loop.py --allocator fifo --scenario '{"n": 7, "humans": 2, "robots": 2}'
 
 Each step the cell sends its state and a deadline, carries out the joint action it gets
-back, and draws what happens from the trial's seed exactly as `run_episode` does (the
-same streams for arrivals, outcomes and the allocator). So, unless a fallback answered,
+back (a team's: every agent's action), and draws what happens from the trial's seed
+exactly as `run_episode` does (the same streams for arrivals, outcomes and the
+allocator). So, unless a fallback answered,
 it prints the same total as `run_episode` with the same seed and allocator, run here
 for comparison.
 """
@@ -19,7 +21,7 @@ import json
 
 import numpy as np
 
-from taskstream import ConveyorConfig, ConveyorModel, make_allocator, run_episode
+from taskstream import ConveyorConfig, ConveyorModel, TeamState, make_allocator, run_episode
 from taskstream.conveyor import kernel, make_arrivals
 from taskstream.episode import trial_streams
 from taskstream.service import Client
@@ -36,6 +38,8 @@ def run_cell(client: Client, session: dict, seed: int, deadline_ms: float) -> tu
     arrivals = source.draw(model.config.horizon, arrivals_rng)
     client.reset(session["id"], allocator_seed)  # the allocator's stream of this trial
 
+    if model.config.has_team_block:  # a team (or a pair with traits of its own)
+        return _run_team(client, session, model, arrivals, outcomes_rng, deadline_ms)
     state = model.initial_state()
     row = model.encode(state)
     nxt = np.empty_like(row)
@@ -48,6 +52,21 @@ def run_cell(client: Client, session: dict, seed: int, deadline_ms: float) -> tu
         total += kernel.step_reward(nxt, model.params)
         row, nxt = nxt, row
         state = model.decode(row)
+    return total, fallbacks
+
+
+def _run_team(client, session, model, arrivals, outcomes_rng, deadline_ms):
+    """`run_cell` for a team: the state's `humans` and `robots` in, every agent's action
+    out, the team's step (`model.team_step`) drawing from the same streams."""
+    # A pair with traits of its own keeps the pair's forms, and steps as a team does.
+    state = model.initial_state() if model.is_pair else TeamState.initial(model.config)
+    total, fallbacks = 0.0, 0
+    for t in range(model.config.horizon):
+        answer = client.decide(session["id"], state, deadline_ms=deadline_ms)
+        fallbacks += answer["fallback"]
+        actions = answer.get("actions") or {"robot_0": answer["robot"], "human_0": answer["human"]}
+        state, reward, _ = model.team_step(state, actions, outcomes_rng, int(arrivals[t]))
+        total += reward
     return total, fallbacks
 
 

@@ -30,6 +30,9 @@ def load_example():
         ("heuristic", {}, {"n": 5, "arrivals": "paper"}),
         ("random", {}, {"n": 4, "arrivals": "bernoulli", "horizon": 12}),
         ("mcts", {"iterations": 30}, {"n": 3, "arrivals": "bernoulli", "horizon": 10}),
+        ("fifo", {}, {"n": 5, "arrivals": "bernoulli", "horizon": 12, "humans": 2, "robots": 2}),
+        ("mcts", {"iterations": 40}, {"n": 4, "horizon": 10, "humans": 2, "robots": 1}),
+        ("heuristic", {}, {"n": 4, "horizon": 10, "human_traits": [{"lr_bias": 3}]}),
     ],
 )
 def test_the_cell_loop_gives_run_episodes_total(client, allocator, options, scenario):
