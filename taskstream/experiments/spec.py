@@ -375,7 +375,8 @@ class _Checker:
                 for part in re.findall(r"\[\d+\]|[^.\[\]]+", key)
             )
             known = bool(parts) and parts[0] in fields and bool(reason)
-            if known and variant.key_path(parts[0])[0] == "sweep":  # which value: not known
+            swept_part = known and len(parts) > 1 and variant.key_path(parts[0])[0] == "sweep"
+            if swept_part:  # a part of one of the sweep's values, which one not known
                 fail(parts[0], f"{key[len(parts[0]) :].lstrip('.')}: {reason}")
             fail(parts[0] if known else None, reason if known else str(err), parts[1:])
         arrivals = self.arrivals(table.get("arrivals", "bernoulli"), config, fail)
