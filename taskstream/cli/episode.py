@@ -183,13 +183,7 @@ def _draw_in_terminal(model: ConveyorModel, record) -> None:
             f"reward {step.reward:+.2f}" + (f"  ({', '.join(events)})" if events else "")
         )
         print(model.render(step.next_state))
-    print()
-    print(
-        f"total reward {record.total_reward:.2f}, packed {record.packed}, missed {record.missed}, "
-        f"arrived {record.arrived}, collisions {record.collisions}, "
-        f"human failures {record.human_failures}, rests {record.human_rests} human + "
-        f"{record.robot_rests} robot"
-    )
+    _print_totals(record)
 
 
 def _draw_team_in_terminal(trial, record) -> None:
@@ -213,6 +207,11 @@ def _draw_team_in_terminal(trial, record) -> None:
         events = f"  ({', '.join(step['events'])})" if step["events"] else ""
         print(f"step {step['step']}: {actions}  ->  reward {step['reward']:+.2f}{events}")
         print(where(step["next_state"]))
+    _print_totals(record)
+
+
+def _print_totals(record) -> None:
+    """The trial's last line: its totals, a pair's or a team's alike."""
     print()
     print(
         f"total reward {record.total_reward:.2f}, packed {record.packed}, missed {record.missed}, "
