@@ -406,16 +406,46 @@ def apply_team_outcome_with(s, out, actions, failed, dests, arrival, p, k):
 
 
 @njit(cache=True, inline="always")
+def human_tentative(h_pos, h_box, belt, action, failed, dest, k):
+    """A human's tentative outcome (steps 1-2 of docs/scenario.md, before any conflict):
+    (location, picks up, puts down, rest took effect), from its own position and box, the
+    belt, its action and that action's outcome (failed, or the landing cell of a goto).
+    Everything the rest of the step reads of the human's action is in these four."""
+    n = k.n
+    rest_to = rest_destination(h_pos, n, k)
+    picks = False
+    puts = False
+    rest_took_effect = False
+    if failed:
+        pass
+    elif action < n:
+        h_pos = dest
+    elif action == n + 1:  # goto_drop
+        h_pos = n
+    elif action == n:  # pickup
+        picks = can_pickup(h_pos, h_box, belt, n)
+    elif action == n + 2:  # putdown
+        puts = can_putdown(h_pos, h_box, n)
+    elif action == n + 3:  # rest
+        rest_took_effect = True
+        h_pos = rest_to
+    return h_pos, picks, puts, rest_took_effect
+
+
+@njit(cache=True)
+def team_outcome_called(s, out, actions, failed, dests, arrival, p):
+    """`apply_team_outcome_with` compiled once and called: for the team's exact solve,
+    where the team is not a compile-time constant and one copy serves every team."""
+    return apply_team_outcome_with(s, out, actions, failed, dests, arrival, p, step_constants(p))
+
+
+@njit(cache=True, inline="always")
 def team_outcome(s, out, actions, failed, dests, arrival, p, k, humans, robots):
     """`apply_team_outcome_with` for a team of `humans` and `robots`: given as constants
     (the pair's 1 and 1), the compiler lays out the columns and unrolls the agents' loops
     at compile time, so the pair's step costs what it did before teams."""
     n = k.n
     drop = n
-    pickup = n
-    goto_drop = n + 1
-    putdown = n + 2
-    rest = n + 3
     team = humans + robots > 2
 
     g = belt_column(humans, robots)
@@ -441,27 +471,15 @@ def team_outcome(s, out, actions, failed, dests, arrival, p, k, humans, robots):
         active = get_real(s, fractions + AT_ACTIVE)
         fatigued = get_real(s, fractions + AT_FATIGUED)
         hk = human_constants(p, k, i)
-        action = agent_value(actions, i)
-        h_rest_to = rest_destination(h_pos, n, k)
         home_to = yield_destination(human_home(n, i), n, k)
         agent_events = 0
-        rest_took_effect = False
-        picks = False
-        puts = False
-        if (failed >> i) & 1 == 1:
+        human_failed = (failed >> i) & 1 == 1
+        if human_failed:
             events |= EV_HUMAN_FAILED
             agent_events |= 1 << AG_FAILED
-        elif action < n:
-            h_pos = agent_value(dests, i)
-        elif action == goto_drop:
-            h_pos = drop
-        elif action == pickup:
-            picks = can_pickup(h_pos, h_box, belt, n)
-        elif action == putdown:
-            puts = can_putdown(h_pos, h_box, n)
-        elif action == rest:
-            rest_took_effect = True
-            h_pos = h_rest_to
+        h_pos, picks, puts, rest_took_effect = human_tentative(
+            h_pos, h_box, belt, agent_value(actions, i), human_failed, agent_value(dests, i), k
+        )
         if h_pos <= drop and (occupied >> h_pos) & 1 == 1:
             events |= EV_COLLISION  # it yields to a human before it
             agent_events |= 1 << AG_YIELDED
