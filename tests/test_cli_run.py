@@ -115,5 +115,5 @@ def test_run_takes_a_team_and_prints_each_agent(tmp_path, capsys):
     argv[2] = "joint"
     code, out, err = run_main(argv, capsys)
     assert code == 2 and "allocator 'joint': got 2 humans and 2 robots" in err
-    assert "the allocators that play a team: fifo, greedy, heuristic, mcts, random" in err
+    assert "the allocators that play a team: fifo, greedy, heuristic, mcts, optimal, random" in err
     assert len(err.strip().splitlines()) == 1

@@ -50,7 +50,7 @@ def _optimal(model, seed=None, *, arrivals="bernoulli", max_bytes=None):
 
 
 _optimal.PRESETS = {"boxpusher": {}}  # the optimum of whatever rules the model has
-_optimal.teams = False
+_optimal.teams = True  # a team by `exact.team.solve_team`
 register("optimal", _optimal)
 
 

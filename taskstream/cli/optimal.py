@@ -8,6 +8,7 @@ import json
 from ..conveyor import ConveyorModel
 from ..exact import MAX_SOLVE_BYTES, estimated_bytes, exact_values
 from ..exact.clairvoyant import MAX_BOUND_BYTES, RELAXATIONS, bound_values
+from ..exact.team import needs_team_solver
 from .common import CliError, add_scenario_flags, int_arg, scenario_from_args
 
 
@@ -60,14 +61,15 @@ def add_parser(commands, argv: list[str]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    config = scenario_from_args(args)
+    config = scenario_from_args(args, teams=True)
     ConveyorModel(config)  # the same validation as every command
+    team = needs_team_solver(config)
     bar = None if args.json else _ProgressBar()
     mb = args.max_memory_mb
     limit = MAX_SOLVE_BYTES if mb is None else mb * 2**20
     bound_only = args.bound_only or args.relax is not None or args.checkpoint is not None
     try:
-        if not bound_only and args.arrivals != "bernoulli":
+        if not bound_only and args.arrivals != "bernoulli" and not team:
             bound_only = estimated_bytes(config) > limit
         if bound_only:
             values = bound_values(
@@ -124,8 +126,8 @@ def format_bound(values: dict) -> str:
     b = values["bound"]
     return "\n".join(
         [
-            f"clairvoyant bound: n={c['n']}, horizon {c['horizon']}, lr_bias {c['lr_bias']}; "
-            f"fixed sequence {values['sequence']}",
+            f"clairvoyant bound: n={c['n']}, horizon {c['horizon']}, lr_bias {c['lr_bias']}"
+            f"{_team_words(c)}; fixed sequence {values['sequence']}",
             f"{values['reachable_states']:,} reachable (state, stage) pairs (largest stage "
             f"{b['largest_stage']:,}), {b['cpu_seconds']:.1f} CPU s, peak "
             f"{b['peak_bytes'] / 2**20:.0f} MiB",
@@ -145,7 +147,7 @@ def format_table(values: dict) -> str:
     seq = values["sequence"]
     lines = [
         f"exact values: n={c['n']}, horizon {c['horizon']}, p_arrival {c['p_arrival']}, "
-        f"lr_bias {c['lr_bias']}; arrivals {values['arrivals']}"
+        f"lr_bias {c['lr_bias']}{_team_words(c)}; arrivals {values['arrivals']}"
         + (f"; fixed sequence {seq}" if seq is not None else ""),
         f"{values['reachable_states']:,} reachable (state, stage) pairs, solved in "
         f"{values['seconds']:.1f} s",
@@ -170,3 +172,10 @@ def format_table(values: dict) -> str:
         label = "optimal (the V* policy)" if name == "optimal" else name
         lines.append(line(f"  {label}", pair, f"{best - pair['total_reward']:.6f}"))
     return "\n".join(lines)
+
+
+def _team_words(c: dict) -> str:
+    humans, robots = c.get("humans", 1), c.get("robots", 1)
+    if humans == 1 and robots == 1:
+        return ""
+    return f", {humans} human{'s' * (humans > 1)} and {robots} robot{'s' * (robots > 1)}"

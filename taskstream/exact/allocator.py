@@ -6,6 +6,7 @@ from ..allocators.base import Allocator
 from ..conveyor import ConveyorModel, ConveyorState, make_arrivals
 from ..conveyor.arrivals import FixedArrivals
 from .solve import MAX_SOLVE_BYTES, cached_solve, check_size, default_sequence, world_config
+from .team import cached_solve_team, needs_team_solver
 
 
 class OptimalAllocator(Allocator):
@@ -18,9 +19,12 @@ class OptimalAllocator(Allocator):
     from the initial state within the configuration's horizon; any other state is a
     ValueError. Configurations whose solve would allocate more than `max_bytes`
     (`estimated_bytes`; default MAX_SOLVE_BYTES, n <= 7 at horizon 30) are refused.
+    A team is solved by `team.solve_team` (minutes for 2 + 1 at n = 3) and refused, in
+    one line, once its stages outgrow `max_bytes`.
     """
 
     name = "optimal"
+    teams = True
 
     def __init__(
         self,
@@ -40,12 +44,18 @@ class OptimalAllocator(Allocator):
             sequence = tuple(int(b) for b in source.draw(config.horizon))
         else:
             sequence = default_sequence(config)
-        check_size(config, limit, sequence=sequence is not None)
-        self.solution = cached_solve(config, sequence)
+        self.team = needs_team_solver(config)
+        if self.team:
+            self.solution = cached_solve_team(config, sequence, limit)
+        else:
+            check_size(config, limit, sequence=sequence is not None)
+            self.solution = cached_solve(config, sequence)
         self.arrivals = source.describe()
         super().__init__(model, seed)
 
-    def act(self, state: ConveyorState) -> tuple[int, int]:
+    def act(self, state: ConveyorState) -> tuple[int, ...]:
+        if self.team:
+            return self.solution.actions(state, clairvoyant=self.clairvoyant)
         return self.solution.joint_action(state, clairvoyant=self.clairvoyant)
 
     def __repr__(self) -> str:

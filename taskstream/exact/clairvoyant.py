@@ -37,6 +37,7 @@ from ..conveyor.team import require_pair
 from . import _dp, _successors
 from .checkpoint import Checkpoint
 from .space import build_space, state_index
+from .team import needs_team_solver, team_values
 
 #: Largest memory (bytes) `clairvoyant_bound` accepts to hold by default (its stages'
 #: keys, two stages' values and the forward pass's hash set, counted as it goes).
@@ -350,6 +351,17 @@ def bound_values(
             '"boxpusher", 0/1) for the clairvoyant bound, which bounds nothing under '
             "Bernoulli arrivals"
         )
+    if needs_team_solver(config):
+        if relax is not None or checkpoint is not None:
+            raise ValueError(
+                "relax, checkpoint: allowed for a pair only; a team's bound is solved in "
+                "one run, exactly"
+            )
+        source = make_arrivals(arrivals, config.p_arrival)
+        return team_values(
+            replace(config, planner_arrivals=None), source, bound=True, parallel=parallel,
+            progress=progress,
+        )  # fmt: skip
     b = clairvoyant_bound(
         config, arrivals, relax=relax, max_bytes=max_bytes, parallel=parallel,
         progress=progress, checkpoint=checkpoint,

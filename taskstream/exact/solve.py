@@ -30,6 +30,7 @@ from ..conveyor.arrivals import (
 from ..conveyor.state import encode
 from . import _dp
 from .space import StateSpace, build_space, state_index, table_size
+from .team import needs_team_solver, team_values
 
 #: The paper's allocators whose exact values the backward pass computes.
 ALLOCATORS = ("random", "greedy", "heuristic")
@@ -370,6 +371,8 @@ def exact_values(
             f"rules: got {rules!r}; allowed: {', '.join(repr(k) for k in RULE_PRESETS)}"
         )
     variants = RULE_PRESETS[rules]
+    if needs_team_solver(config):
+        return team_values(config, source, rules=rules, progress=progress)
     if bound and fixed and estimated_bytes(config) > max_bytes:
         from .clairvoyant import bound_values
 

@@ -480,9 +480,14 @@ class _Checker:
     def exact_fits(self, config: ConveyorConfig, arrivals: str, fail) -> None:
         from ..exact import check_size
         from ..exact.solve import world_config
+        from ..exact.team import build_team_space, needs_team_solver
 
         try:
-            check_size(world_config(config, make_arrivals(arrivals, config.p_arrival)))
+            world = world_config(config, make_arrivals(arrivals, config.p_arrival))
+            if needs_team_solver(world):
+                build_team_space(world)  # its stages are counted as they are solved
+            else:
+                check_size(world)
         except ValueError as err:
             fail(f"the exact solution does not fit: {err}")
 

@@ -479,7 +479,7 @@ TRAITS = (
 )
 
 
-PLAYING = "; the allocators that play a team: fifo, greedy, heuristic, mcts, random"
+PLAYING = "; the allocators that play a team: fifo, greedy, heuristic, mcts, optimal, random"
 
 
 def test_the_pair_only_searches_refuse_a_team():
