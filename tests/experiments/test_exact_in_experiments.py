@@ -129,3 +129,42 @@ def test_schedule_arrivals_get_the_optimum_for_that_schedule(tmp_path):
     assert values["optimum_kind"] == "v_star"
     assert values["optimum"] == pytest.approx(expected["optimum"])
     assert values["allocators"]["greedy"] == pytest.approx(expected["allocators"]["greedy"])
+
+
+TEAM = """
+[experiment]
+name = "tiny-team"
+seed = 3
+trials = 3
+
+[[allocator]]
+name = "fifo"
+
+[[allocator]]
+name = "optimal"
+
+[[scenario]]
+name = "team"
+arrivals = "1011"
+exact = true
+n = 2
+horizon = 4
+humans = 2
+robots = 1
+"""
+
+
+def test_a_teams_exact_values_are_stored_and_reported(tmp_path):
+    spec = parse(TEAM)
+    results = tmp_path / "r.sqlite"
+    run_experiment(spec, results, jobs=1, progress=False)
+    with ResultStore(results) as store:
+        values = store.exact("tiny-team")["team"]["exact_values"]
+        rows = store.rows("tiny-team")
+    expected = exact_values(ConveyorConfig(n=2, horizon=4, humans=2, robots=1), "1011")
+    assert values["optimum"] == pytest.approx(expected["optimum"])
+    assert values["allocators"]["greedy"] == pytest.approx(expected["allocators"]["greedy"])
+    text = write_report(rows, tmp_path / "report", exact={"team": values}).markdown.read_text()
+    assert f"{expected['clairvoyant']['total_reward']:.2f}" in text
+    with pytest.raises(ExperimentFileError, match=r"exact: the exact solution does not fit"):
+        parse(TEAM.replace("humans = 2", "humans = 4"))
