@@ -39,6 +39,7 @@ from ..conveyor.layout import (
     human_column,
     robot_column,
 )
+from ._hashing import EMPTY, grow, slot
 
 OPTIMAL = 0
 RANDOM = 2
@@ -52,8 +53,6 @@ N_OPTIMAL_COLUMNS = 2  # the optimum alone
 #: `arrival` of the passes: both arrivals under the planner's model (else a fixed 0/1).
 BOTH_ARRIVALS = 2
 
-_EMPTY = np.int64(-1)
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 #: Two joint actions' values closer than this (relative) tie: the lower index wins.
 TIE_TOLERANCE = 1e-12
 
@@ -141,6 +140,19 @@ def workspace(n, agents, row_size):
     )
 
 
+@njit(cache=True, inline="always")
+def _next_combination(digit, n_groups, agents):
+    """Advance the counter `digit` over the combinations of groups, the last agent's
+    fastest."""
+    agent = agents - 1
+    while agent >= 0:
+        digit[agent] += 1
+        if digit[agent] < n_groups[agent]:
+            return
+        digit[agent] = 0
+        agent -= 1
+
+
 @njit(cache=True)
 def expand(key, t, p, locations, code_start, code_tsr, code_bits, n_codes, arrival, x):
     """Decode `key` (stage t) into the workspace's state, group every agent's outcomes and
@@ -214,33 +226,8 @@ def expand(key, t, p, locations, code_start, code_tsr, code_bits, n_codes, arriv
             raise ValueError("a successor's tiredness is not among its human's codes")
         succ[combo] = k_next
         packed[combo] = nxt[g + 1]
-        agent = agents - 1
-        while agent >= 0:
-            digit[agent] += 1
-            if digit[agent] < n_groups[agent]:
-                break
-            digit[agent] = 0
-            agent -= 1
+        _next_combination(digit, n_groups, agents)
     return total
-
-
-@njit(cache=True, inline="always")
-def _slot(key, shift):
-    return np.int64((np.uint64(key) * _GOLDEN) >> np.uint64(shift))
-
-
-@njit(cache=True)
-def _grow(table, shift):
-    """The hash set `table` rehashed into twice the room."""
-    bigger = np.full(2 * table.shape[0], _EMPTY, dtype=np.int64)
-    mask = bigger.shape[0] - 1
-    for key in table:
-        if key != _EMPTY:
-            h = _slot(key, shift - 1)
-            while bigger[h] != _EMPTY:
-                h = (h + 1) & mask
-            bigger[h] = key
-    return bigger
 
 
 @njit(cache=True, nogil=True)
@@ -254,7 +241,7 @@ def forward(block, t, p, locations, code_start, code_tsr, code_bits, n_codes, ar
     succ = x[9]
     log2_room = 12
     shift = 64 - log2_room
-    table = np.full(np.int64(1) << log2_room, _EMPTY, dtype=np.int64)
+    table = np.full(np.int64(1) << log2_room, EMPTY, dtype=np.int64)
     found = 0
     both = arrival == BOTH_ARRIVALS
     # Under both arrivals the set holds the keys without the arrival (the entry cell is
@@ -265,19 +252,19 @@ def forward(block, t, p, locations, code_start, code_tsr, code_bits, n_codes, ar
         for combo in range(total):
             kk = succ[combo]
             mask = table.shape[0] - 1
-            h = _slot(kk, shift)
-            while table[h] != _EMPTY and table[h] != kk:
+            h = slot(kk, shift)
+            while table[h] != EMPTY and table[h] != kk:
                 h = (h + 1) & mask
-            if table[h] == _EMPTY:
+            if table[h] == EMPTY:
                 table[h] = kk
                 found += 1
                 if 2 * found > table.shape[0]:
-                    table = _grow(table, shift)
+                    table = grow(table, shift)
                     shift -= 1
     result = np.empty(2 * found if both else found, dtype=np.int64)
     j = 0
     for kk in table:
-        if kk != _EMPTY:
+        if kk != EMPTY:
             result[j] = kk
             j += 1
             if both:
@@ -295,12 +282,12 @@ def index_of(keys):
     the cache."""
     room = np.int64(1) << max(4, np.int64(np.ceil(np.log2(2 * keys.shape[0] + 1))))
     shift = 64 - np.int64(np.log2(room))
-    slots = np.full(room, _EMPTY, dtype=np.int64)
+    slots = np.full(room, EMPTY, dtype=np.int64)
     positions = np.zeros(room, dtype=np.int64)
     mask = room - 1
     for j in range(keys.shape[0]):
-        h = _slot(keys[j], shift)
-        while slots[h] != _EMPTY:
+        h = slot(keys[j], shift)
+        while slots[h] != EMPTY:
             h = (h + 1) & mask
         slots[h] = keys[j]
         positions[h] = j
@@ -312,9 +299,9 @@ def _find(slots, positions, k):
     """The position of `k` in its stage (`index_of`; it must be there)."""
     mask = slots.shape[0] - 1
     shift = 64 - np.int64(np.log2(slots.shape[0]))
-    h = _slot(k, shift)
+    h = slot(k, shift)
     while slots[h] != k:
-        if slots[h] == _EMPTY:
+        if slots[h] == EMPTY:
             raise ValueError("a successor is not in the next stage")
         h = (h + 1) & mask
     return positions[h]
@@ -404,13 +391,7 @@ def _expect(w, n_cols, c0, c1, total, x, agents, dist, row):
         if pr != 0.0:
             for c in range(c0, c1):
                 row[c] += pr * w[combo * n_cols + c]
-        agent = agents - 1
-        while agent >= 0:
-            digit[agent] += 1
-            if digit[agent] < n_groups[agent]:
-                break
-            digit[agent] = 0
-            agent -= 1
+        _next_combination(digit, n_groups, agents)
 
 
 @njit(cache=True)

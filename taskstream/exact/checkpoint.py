@@ -23,7 +23,7 @@ import numpy as np
 
 #: The source the stages depend on: the scenario's rules and the solver's numerics
 #: (not this module, whose bookkeeping does not change a stage).
-_SOLVER_FILES = ("_dp.py", "_successors.py", "space.py", "clairvoyant.py")
+_SOLVER_FILES = ("_dp.py", "_successors.py", "space.py", "clairvoyant.py", "_hashing.py")
 
 
 class Checkpoint:

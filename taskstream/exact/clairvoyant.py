@@ -35,6 +35,7 @@ from ..conveyor.arrivals import FixedArrivals
 from ..conveyor.state import encode
 from ..conveyor.team import require_pair
 from . import _dp, _successors
+from ._hashing import EMPTY, grow, slot
 from .checkpoint import Checkpoint
 from .space import build_space, state_index
 from .team import needs_team_solver, team_values
@@ -53,9 +54,6 @@ RELAXATIONS = {
     "from the drop or empty-handed, else pickup), which is all a failure does; so its "
     "optimum is at least the tired human's.",
 }
-
-_EMPTY = np.int64(-1)
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 
 
 @dataclass(frozen=True)
@@ -77,25 +75,6 @@ class ClairvoyantBound:
     """The process's resident peak after the solve (Linux `ru_maxrss`)."""
 
 
-@njit(cache=True)
-def _slot(key, shift):
-    return np.int64((np.uint64(key) * _GOLDEN) >> np.uint64(shift))
-
-
-@njit(cache=True)
-def _grow(table, shift):
-    """The hash set `table` rehashed into twice the room."""
-    bigger = np.full(2 * table.shape[0], _EMPTY, dtype=np.int64)
-    mask = bigger.shape[0] - 1
-    for key in table:
-        if key != _EMPTY:
-            h = _slot(key, shift - 1)
-            while bigger[h] != _EMPTY:
-                h = (h + 1) & mask
-            bigger[h] = key
-    return bigger
-
-
 @njit(cache=True, nogil=True)
 def forward_fixed(block, t, p, r_locs, code_start, code_tsr, code_bits, arrival, lump, log2_room):
     """Indices reachable from the states `block` of stage t under any joint action and the
@@ -105,7 +84,7 @@ def forward_fixed(block, t, p, r_locs, code_start, code_tsr, code_bits, arrival,
     x = _successors.workspace(n, p)
     n_codes = code_bits.shape[0]
     shift = 64 - log2_room
-    table = np.full(np.int64(1) << log2_room, _EMPTY, dtype=np.int64)
+    table = np.full(np.int64(1) << log2_room, EMPTY, dtype=np.int64)
     key = x.key
     found = 0
     for b in range(block.shape[0]):
@@ -115,19 +94,19 @@ def forward_fixed(block, t, p, r_locs, code_start, code_tsr, code_bits, arrival,
         for g in range(n_h * n_r):
             k = _lump(key[g], n, r_locs, n_codes, lump)
             mask = table.shape[0] - 1
-            h = _slot(k, shift)
-            while table[h] != _EMPTY and table[h] != k:
+            h = slot(k, shift)
+            while table[h] != EMPTY and table[h] != k:
                 h = (h + 1) & mask
-            if table[h] == _EMPTY:
+            if table[h] == EMPTY:
                 table[h] = k
                 found += 1
                 if 2 * found > table.shape[0]:
-                    table = _grow(table, shift)
+                    table = grow(table, shift)
                     shift -= 1
     result = np.empty(found, dtype=np.int64)
     j = 0
     for key in table:
-        if key != _EMPTY:
+        if key != EMPTY:
             result[j] = key
             j += 1
     result.sort()

@@ -29,7 +29,7 @@ from ..conveyor.arrivals import (
 )
 from ..conveyor.state import encode
 from . import _dp
-from .space import StateSpace, build_space, state_index, table_size
+from .space import StateSpace, build_space, state_index, table_size, tabled_position
 from .team import needs_team_solver, team_values
 
 #: The paper's allocators whose exact values the backward pass computes.
@@ -98,20 +98,7 @@ class Solution:
         if table is None:
             raise ValueError("clairvoyant: this solution was computed without a fixed sequence")
         t = state.time_step
-        horizon = self.config.horizon
-        if not 0 <= t < horizon:
-            raise ValueError(
-                f"state.time_step: got {t}; allowed: 0 .. {horizon - 1} (the policy covers "
-                f"the configuration's horizon of {horizon} steps)"
-            )
-        idx = self.space.index(state)
-        block = self.stages[t]
-        pos = int(np.searchsorted(block, idx))
-        if idx < 0 or pos >= len(block) or block[pos] != idx:
-            raise ValueError(
-                "state: not reachable from the initial state at its time step; the optimal "
-                "policy is tabled for reachable states only"
-            )
+        pos = tabled_position(self.stages, t, self.space.index(state), self.config.horizon)
         joint = int(table[t][pos])
         width = self.config.n + 4
         return joint // width, joint % width

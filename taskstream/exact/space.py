@@ -187,3 +187,21 @@ def decode_index(idx, n, robot_locations, code_tsr, code_bits, time_step, out):
     out[PACKED] = 0
     out[MISSED] = 0
     out[TIME_STEP] = time_step
+
+
+def tabled_position(stages, t: int, key: int, horizon: int) -> int:
+    """Where state `key` sits in stage t's sorted keys, for a policy's lookup; a one-line
+    error for a time step outside the policy or a state it has no entry for."""
+    if not 0 <= t < horizon:
+        raise ValueError(
+            f"state.time_step: got {t}; allowed: 0 .. {horizon - 1} (the policy covers "
+            f"the configuration's horizon of {horizon} steps)"
+        )
+    block = stages[t]
+    pos = int(np.searchsorted(block, key))
+    if key < 0 or pos >= len(block) or block[pos] != key:
+        raise ValueError(
+            "state: not reachable from the initial state at its time step; the optimal "
+            "policy is tabled for reachable states only"
+        )
+    return pos

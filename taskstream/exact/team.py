@@ -26,7 +26,7 @@ from ..conveyor import ConveyorConfig, ConveyorModel
 from ..conveyor.layout import state_size
 from ..conveyor.team_state import own_config
 from . import _team_dp
-from .space import build_space, check_finite_human, check_no_regime
+from .space import build_space, check_finite_human, check_no_regime, tabled_position
 
 #: Largest memory (bytes) a team's solve holds by default (its stages' keys, policies and
 #: two stages' values), counted after every forward stage.
@@ -166,21 +166,8 @@ class TeamSolution:
                 "the clairvoyant optimum alone)"
             )
         t = state.time_step
-        horizon = self.config.horizon
-        if not 0 <= t < horizon:
-            raise ValueError(
-                f"state.time_step: got {t}; allowed: 0 .. {horizon - 1} (the policy covers "
-                f"the configuration's horizon of {horizon} steps)"
-            )
-        model = ConveyorModel(self.config)
-        key = self.space.key(model.encode(state))
-        block = stages[t]
-        pos = int(np.searchsorted(block, key))
-        if key < 0 or pos >= len(block) or block[pos] != key:
-            raise ValueError(
-                "state: not reachable from the initial state at its time step; the optimal "
-                "policy is tabled for reachable states only"
-            )
+        key = self.space.key(ConveyorModel(self.config).encode(state))
+        pos = tabled_position(stages, t, key, self.config.horizon)
         return unpack_joint(int(table[t][pos]), self.config)
 
 
