@@ -12,7 +12,7 @@
 
 from .base import Allocator, AllocatorLike, ObservingAllocator
 from .belief import BeliefSearchAllocator, MostProbableAllocator, PriorMeanAllocator
-from .joint import JointAllocator
+from .joint import JointAllocator, OracleAllocator
 from .lookahead import LookaheadAllocator
 from .mcts import MctsAllocator
 from .registry import (
@@ -36,7 +36,7 @@ register("joint", JointAllocator)
 register("lookahead", LookaheadAllocator)
 # The hidden human's planners (docs/hidden-human.md). The oracle is the joint search
 # itself: in a hidden-human trial an allocator that does not observe sees the state.
-register("oracle", JointAllocator)
+register("oracle", OracleAllocator)
 register("belief-search", BeliefSearchAllocator)
 register("most-probable", MostProbableAllocator)
 register("prior-mean", PriorMeanAllocator)

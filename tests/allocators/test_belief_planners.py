@@ -113,7 +113,7 @@ def test_with_the_true_human_as_the_only_type_each_planner_is_the_joint_search(c
 def test_the_oracle_is_the_joint_search(config):
     model = ConveyorModel(config)
     oracle = ts.make_allocator("oracle", model, seed=3, iterations=200)
-    assert type(oracle) is JointAllocator
+    assert isinstance(oracle, JointAllocator) and not oracle.teams  # the hidden human's: a pair
     assert allocator_options("oracle") == allocator_options("joint")
 
 

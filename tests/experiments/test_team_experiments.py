@@ -87,8 +87,8 @@ def test_a_team_sweep_runs_stores_each_agent_and_reports(tmp_path):
 
 
 def test_a_pair_only_allocator_on_a_team_is_refused_naming_the_scenario():
-    with pytest.raises(ExperimentFileError, match=r"allocator 'joint'.*play a team: fifo"):
-        parse(FILE.replace('name = "fifo"', 'name = "joint"'))
+    with pytest.raises(ExperimentFileError, match=r"allocator 'lookahead'.*play a team: fifo"):
+        parse(FILE.replace('name = "fifo"', 'name = "lookahead"'))
 
 
 def test_the_team_study_file_poses_every_team_with_every_allocator_that_plays_one():
@@ -101,7 +101,8 @@ def test_the_team_study_file_poses_every_team_with_every_allocator_that_plays_on
     spec = load(Path(__file__).resolve().parents[2] / "experiments" / "teams.toml", build=False)
     assert spec.name == "teams" and spec.trials == 50
     playing = {n for n in registered_names() if allocator_plays_teams(n)}
-    assert {a.name for a in spec.allocators} == playing
+    # every one that runs there: the optimum's state space does not fit at n = 9 and 13
+    assert {a.name for a in spec.allocators} == playing - {"optimal"}
     teams = {(s.config.humans, s.config.robots, s.config.n) for s in spec.scenarios}
     assert teams == {
         (h, r, n) for h, r in ((1, 1), (2, 1), (1, 2), (2, 2), (3, 3)) for n in (9, 13)

@@ -18,13 +18,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...conveyor import ConveyorModel
-from ...conveyor.team import require_pair
+from ...conveyor.layout import belt_column
 from ..base import SearchingAllocator, options_signature
 from ..checks import check_budget, check_known, is_int, is_real
 from ..delivery import harmonic_tail
 from ..rules.choice import RuleSettings, planning_rule
 from . import search as js
-from .table import JointTable
+from . import team_search as ts
+from .table import JointTable, TeamJointTable
 
 ROLLOUTS = {"random": js.ROLLOUT_RANDOM, "heuristic": js.ROLLOUT_RULE}
 SELECTIONS = {"puct": js.SELECT_PUCT, "ucb": js.SELECT_UCB}
@@ -179,7 +180,7 @@ class _Worker:
         self.salt = int(self.rng.integers(0, 2**62))
         """Seeds the hashed outcomes and scenarios (`outcomes`, `common`)."""
         capacity = max(capacity, 4 * (allocator.settings.iterations or 4096))
-        self.table = JointTable(allocator.model.n_actions, min(capacity, allocator.max_nodes))
+        self.table = allocator.new_table(min(capacity, allocator.max_nodes))
         self.root = 0
         self.done = 0
 
@@ -209,9 +210,9 @@ class _Worker:
         """Grow the table so that `iterations` more fit, up to the memory limit."""
         t = self.table
         limit = self.owner.max_nodes
-        need = max(t.n_nodes, t.n_blocks) + 2 * iterations + 64
+        need = t.capacity - t.free() + 2 * iterations + 64
         if need > t.capacity and t.capacity < limit:
-            t.grow(min(limit, max(need, 2 * t.capacity)))
+            self.owner.grow(t, min(limit, max(need, 2 * t.capacity)))
 
     def run(self, iterations: int) -> None:
         t = self.table
@@ -253,6 +254,79 @@ class _Worker:
         return t.arm_visits[self.root], t.arm_value[self.root], robot_visits, robot_value
 
 
+class _TeamWorker(_Worker):
+    """A worker of a team's search (`team_search.py`): one tree level an agent."""
+
+    def prepare(self, types: _Types) -> int:
+        t = self.table
+        full = t.capacity >= self.owner.max_nodes and t.free() < t.capacity // 4
+        if not self.owner.settings.reuse or full:
+            t.clear()
+        self.make_room(1)
+        self.types = types
+        self.drawn = np.ones(1, dtype=np.int64)
+        self.row = types.roots[0]
+        self.root = int(
+            ts.team_root_node(
+                t.keys, t.index, t.counts, t.node_visits, t.prior, t.node_block, t.block_visits,
+                t.block_value, t.block_child, self.row, types.params[0], self.owner.rule,
+                self.rng,
+            )
+        )  # fmt: skip
+        self.done = 0
+        self.walked = 0
+        return int(t.node_visits[self.root])
+
+    def run(self, iterations: int) -> None:
+        t = self.table
+        owner = self.owner
+        self.make_room(iterations)
+        self.walked += ts.run_team_joint_iterations(
+            t.keys, t.index, t.counts, t.node_visits, t.prior, t.node_block, t.block_visits,
+            t.block_value, t.block_child, self.root, self.row, self.types.params[0],
+            iterations, self.types.opts, owner.rule, owner.tail, self.rng,
+        )  # fmt: skip
+        self.done += iterations
+        self.drawn[0] = self.done
+
+    def block_of(self, arms: tuple[int, ...]) -> int:
+        """The root's block reached by trying `arms` level by level (NONE: never tried)."""
+        t = self.table
+        block = int(t.node_block[self.root])
+        for arm in arms:
+            if block < 0:
+                break
+            block = int(t.block_child[block, arm])
+        return block
+
+    def arms_at(self, arms: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """(visits, value sums) of the block `block_of(arms)`, zeros if never tried."""
+        t = self.table
+        block = self.block_of(arms)
+        if block < 0:
+            return np.zeros(t.arms, dtype=np.int64), np.zeros(t.arms, dtype=np.float64)
+        return t.block_visits[block], t.block_value[block]
+
+    def joint_arms(self) -> dict[tuple[int, ...], tuple[int, float]]:
+        """Every joint action tried at the root (kernel order) with (visits, value sum)."""
+        t = self.table
+        agents = t.agents
+        found: dict[tuple[int, ...], tuple[int, float]] = {}
+        stack = [((), int(t.node_block[self.root]))]
+        while stack:
+            arms, block = stack.pop()
+            for arm in np.nonzero(t.block_visits[block])[0]:
+                path = (*arms, int(arm))
+                if len(path) == agents:
+                    found[path] = (
+                        int(t.block_visits[block, arm]),
+                        float(t.block_value[block, arm]),
+                    )
+                else:
+                    stack.append((path, int(t.block_child[block, arm])))
+        return found
+
+
 def _most_visited(visits: np.ndarray, values: np.ndarray) -> int:
     """The arm with the most visits, ties to the higher mean, then the lower index."""
     means = np.where(visits > 0, values / np.maximum(visits, 1), -np.inf)
@@ -262,9 +336,11 @@ def _most_visited(visits: np.ndarray, values: np.ndarray) -> int:
 
 class JointAllocator(SearchingAllocator):
     """Two-level PUCT search over the human's and then the robot's action, with a
-    transposition table kept across decisions (docs/joint.md)."""
+    transposition table kept across decisions (docs/joint.md); for a team, one level an
+    agent (docs/teams.md)."""
 
     name = "joint"
+    teams = True
     OPTION_HELP = {
         "iterations": "budget per decision in iterations per worker (reproducible); 2000 "
         "when neither budget is given",
@@ -296,25 +372,46 @@ class JointAllocator(SearchingAllocator):
     }
 
     def __init__(self, model: ConveyorModel, seed: int | None = None, **options) -> None:
-        require_pair(model.config, "allocator 'joint'")  # before any search is built
         check_known("joint", options, JointConfig)
         if options.get("iterations") is None and options.get("time_limit") is None:
             options["iterations"] = 2000
         self.settings = JointConfig(**options)
+        self.team = model.config.has_team_block
+        """Whether the search runs a team's tree, one level an agent (`team_search.py`)."""
+        if self.team:
+            _check_team_options(self.settings)
+        self.model = model
         self.horizon = model.config.horizon
         self.opts = self.settings.vector(self.horizon)
         self.rule = self.settings.rule(self.horizon).vector()
         self.tail = harmonic_tail(self.horizon)
-        probe = JointTable(model.n_actions, 64)
+        probe = self.new_table(64)
         # The hash index has 4 to 8 slots a node (a power of two); count 8.
         self._node_bytes = (probe.nbytes - probe.index.nbytes) / probe.capacity + 8 * 8
         self._finishing = 0.0002
         """Seconds that choosing and reporting take after a timed search (smoothed)."""
         self._pool = None
         self.last: JointStats | None = None
-        self.model = model
         self._warm_up()
         super().__init__(model, seed)
+
+    def new_table(self, capacity: int) -> JointTable | TeamJointTable:
+        """An empty table of the search's kind for `capacity` nodes."""
+        model = self.model
+        if self.team:
+            width = len(model.encode(model.initial_state()))
+            agents = model.config.humans + model.config.robots
+            return TeamJointTable(model.n_actions, width, agents, capacity)
+        return JointTable(model.n_actions, capacity)
+
+    def grow(self, table: JointTable | TeamJointTable, capacity: int) -> None:
+        """Make room in `table` for `capacity` nodes, keeping what it holds."""
+        if self.team:
+            c = self.model.config
+            g = belt_column(c.humans, c.robots)  # packed and missed follow it
+            table.grow(capacity, g + 1, g + 2)
+        else:
+            table.grow(capacity)
 
     @property
     def max_nodes(self) -> int:
@@ -323,11 +420,11 @@ class JointAllocator(SearchingAllocator):
     def _warm_up(self) -> None:
         """Compile (or load from Numba's cache) now, so no decision's budget is spent
         compiling."""
-        worker = _Worker(self, np.random.SeedSequence(0))
+        worker = (_TeamWorker if self.team else _Worker)(self, np.random.SeedSequence(0))
         row = self.model.encode(self.model.initial_state())
         worker.prepare(self._types(row[None], self.model.params[None], np.ones(1)))
         worker.run(2)
-        worker.table.grow(2 * worker.table.capacity)  # compiles the rehash, only growth calls it
+        self.grow(worker.table, 2 * worker.table.capacity)  # compiles the rehash
 
     def __repr__(self) -> str:
         s = self.settings
@@ -342,14 +439,16 @@ class JointAllocator(SearchingAllocator):
         # Tables start as large as the last trial's grew, so that a trial does not
         # spend its decisions' budgets growing them again.
         hint = max((w.table.capacity for w in getattr(self, "workers", ())), default=0)
-        self.workers = [_Worker(self, s, hint) for s in seeds]
+        kind = _TeamWorker if self.team else _Worker
+        self.workers = [kind(self, s, hint) for s in seeds]
         if len(self.workers) > 1 and self._pool is None:
             self._pool = ThreadPoolExecutor(len(self.workers), thread_name_prefix="joint")
         self._seen = None
         """Whether the tables' nodes are keyed by what the robot sees (None: no search yet)."""
 
     def search(self, row: np.ndarray, start: float | None = None) -> tuple[int, int]:
-        """Search from a kernel state row; return (robot, human) action indices.
+        """Search from a kernel state row; return (robot, human) action indices, or a
+        team's, one an agent in the joint action's order.
 
         A time budget runs from `start` (default: now) and holds for the whole call."""
         return self.search_types(row[None], self.model.params[None], np.ones(1), start)
@@ -367,6 +466,11 @@ class JointAllocator(SearchingAllocator):
         what the robot sees, so the rows must look alike (`visible_equal`)."""
         s = self.settings
         start = time.perf_counter() if start is None else start
+        if self.team and len(weights) > 1:
+            raise ValueError(
+                f"joint: got {len(weights)} types of a hidden human for a team; allowed: "
+                "one (a team's human is not hidden)"
+            )
         types = self._types(roots, params, weights)
         if self._seen is not None and self._seen != types.seen:
             self.forget()  # the tables hold nodes of the other kind
@@ -380,7 +484,7 @@ class JointAllocator(SearchingAllocator):
                 deadline = start + s.time_limit - self._finishing
                 self._each(lambda w: w.run_until(deadline))
         searched = time.perf_counter()
-        robot, human = self._choose()
+        chosen = self._choose_team() if self.team else self._choose()
         done = sum(w.done for w in self.workers)
         self.last = self._stats(done, reused, time.perf_counter() - start)
         if s.time_limit is not None:
@@ -388,7 +492,7 @@ class JointAllocator(SearchingAllocator):
             self._finishing = min(0.8 * self._finishing + 0.2 * spent, s.time_limit / 4)
         self.decisions += 1
         self.iterations_done += done
-        return robot, human
+        return chosen
 
     def _types(self, roots: np.ndarray, params: np.ndarray, weights: np.ndarray) -> _Types:
         weights = np.asarray(weights, dtype=np.float64)
@@ -438,7 +542,54 @@ class JointAllocator(SearchingAllocator):
         robot = _most_visited(robot_visits[human], robot_value[human])
         return robot, human
 
+    def _choose_team(self) -> tuple[int, ...]:
+        """Level by level, the most visited arm over all workers given the arms chosen
+        above it; the rule's action if the root was never expanded. In the joint action's
+        order (robots, then humans)."""
+        agents = self.model.config.humans + self.model.config.robots
+        w = self.workers[0]
+        arms: tuple[int, ...] = ()
+        for level in range(agents):
+            pairs = [x.arms_at(arms) for x in self.workers]
+            visits = sum(v for v, _ in pairs)
+            if visits.sum() == 0:
+                rest = w.table.prior[w.root, level:]
+                arms = (*arms, *map(int, rest))
+                break
+            arms = (*arms, _most_visited(visits, sum(v for _, v in pairs)))
+        return self._joint_order(arms)
+
+    def _joint_order(self, arms: tuple[int, ...]) -> tuple[int, ...]:
+        """Kernel order (humans, then robots) to the joint action's (robots, then humans)."""
+        humans = self.model.config.humans
+        return (*arms[humans:], *arms[:humans])
+
+    def _team_best(self, top: int) -> tuple:
+        merged: dict[tuple[int, ...], list[float]] = {}
+        for w in self.workers:
+            for arms, (visits, value) in w.joint_arms().items():
+                entry = merged.setdefault(arms, [0, 0.0])
+                entry[0] += visits
+                entry[1] += value
+        names = self.model.action_names
+        ranked = sorted(merged.items(), key=lambda e: (-e[1][0], -e[1][1] / e[1][0], e[0]))
+        rows = [
+            (tuple(names[a] for a in self._joint_order(arms)), int(v), float(total / v))
+            for arms, (v, total) in ranked[:top]
+        ]
+        if self.model.is_pair:  # a pair with traits of its own: the pair's form
+            return tuple((*named, v, m) for named, v, m in rows)
+        return tuple(rows)
+
     def _stats(self, iterations: int, reused: int, seconds: float, top: int = 5) -> JointStats:
+        if self.team:
+            return JointStats(
+                iterations=iterations,
+                seconds=seconds,
+                nodes=sum(w.table.n_nodes for w in self.workers),
+                reused_visits=reused,
+                best=self._team_best(top),
+            )
         _, _, robot_visits, robot_value = self._merged()
         names = self.model.action_names
         rows = [
@@ -462,4 +613,26 @@ class JointAllocator(SearchingAllocator):
             self._pool = None
 
 
+def _check_team_options(settings: JointConfig) -> None:
+    """Refuse, in one line, the options a team's search does not have (the pair's alone)."""
+    for name, off, wanted in (
+        ("outcomes", settings.outcomes == 0, "0"),
+        ("common", not settings.common, "false"),
+        ("backup", settings.backup == "mean", "'mean'"),
+    ):
+        if not off:
+            raise ValueError(
+                f"{name}: got {getattr(settings, name)!r} for a team; allowed: {wanted} "
+                "(a team's joint search has one tree level an agent and mean backups)"
+            )
+
+
 JointAllocator.__init__.__signature__ = options_signature(JointAllocator.__init__, JointConfig)
+
+
+class OracleAllocator(JointAllocator):
+    """The hidden human's oracle (docs/hidden-human.md): the joint search, which in a
+    hidden-human trial sees the state. A pair's: the hidden human is a pair's."""
+
+    name = "oracle"
+    teams = False

@@ -9,7 +9,7 @@ columns, so a key stored with them zeroed hashes alike either way.
 import numpy as np
 from numba import njit
 
-from ...conveyor.layout import MISSED, PACKED, STATE_SIZE
+from ...conveyor.layout import MISSED, PACKED, STATE_SIZE, belt_column
 from ...hidden.observation import is_hidden
 
 NONE = -1  # an empty slot, and "no node"
@@ -66,3 +66,57 @@ def find_node(keys, index, row, seen):
             return index[slot], slot
         slot = (slot + 1) & mask
     return NONE, slot
+
+
+# A team's rows (any width): the same keys, hash and probing, the counters at the
+# columns the caller names (`layout.belt_column` + 1 and + 2).
+
+
+@njit(cache=True, inline="always")
+def counter_columns(k):
+    """A team's packed and missed columns (of `constants.step_constants` `k`), which a key
+    leaves out."""
+    g = belt_column(k.humans, k.robots)
+    return g + 1, g + 2
+
+
+@njit(cache=True, inline="always")
+def _team_hash(row, packed, missed):
+    h = _HASH_START
+    for i in range(row.shape[0]):
+        if i != packed and i != missed:
+            h = (h ^ row[i]) * _HASH_PRIME
+            h ^= h >> 31
+    return h
+
+
+@njit(cache=True, inline="always")
+def _same_team_key(keys, node, row, packed, missed):
+    for i in range(row.shape[0]):
+        if i != packed and i != missed and keys[node, i] != row[i]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def find_team_node(keys, index, row, packed, missed):
+    """(node id or NONE, the slot where it is or would go) of a team's row."""
+    mask = index.shape[0] - 1
+    slot = _team_hash(row, packed, missed) & mask
+    while index[slot] != NONE:
+        if _same_team_key(keys, index[slot], row, packed, missed):
+            return index[slot], slot
+        slot = (slot + 1) & mask
+    return NONE, slot
+
+
+@njit(cache=True)
+def rebuild_team_index(keys, index, n_nodes, packed, missed):
+    """Refill the hash set `index` with nodes 0 .. n_nodes - 1."""
+    index[:] = NONE
+    mask = index.shape[0] - 1
+    for node in range(n_nodes):
+        slot = _team_hash(keys[node], packed, missed) & mask
+        while index[slot] != NONE:
+            slot = (slot + 1) & mask
+        index[slot] = node

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...conveyor.layout import STATE_SIZE
-from .index import NONE, rebuild_index
+from .index import NONE, rebuild_index, rebuild_team_index
 
 # Slots of `counts`, int64.
 C_NODES = 0
@@ -88,3 +88,75 @@ class JointTable:
             getattr(self, name)[:used_blocks] = old[name][:used_blocks]
         self.counts[:] = old["counts"]
         rebuild_index(self.keys, self.index, used_nodes)
+
+
+class TeamJointTable:
+    """`JointTable` for a team: rows `width` columns wide; a node holds its first agent's
+    block (`node_block`), and an arm of a block below the last agent's owns the next
+    agent's block (`block_child`), so a joint action is one arm a level.
+
+    `capacity` nodes and `agents` times as many blocks; `arms` = n + 4.
+    """
+
+    def __init__(self, arms: int, width: int, agents: int, capacity: int = 4096) -> None:
+        self.arms = arms
+        self.width = width
+        self.agents = agents
+        self._allocate(max(int(capacity), 64))
+
+    def _allocate(self, capacity: int) -> None:
+        a = self.arms
+        blocks = self.agents * capacity
+        self.capacity = capacity
+        self.keys = np.zeros((capacity, self.width), dtype=np.int64)  # [N, width]
+        self.node_visits = np.zeros(capacity, dtype=np.int64)  # [N]
+        self.prior = np.zeros((capacity, self.agents), dtype=np.int64)  # [N, agents] the rule's
+        self.node_block = np.full(capacity, NONE, dtype=np.int64)  # [N] the first agent's block
+        self.block_visits = np.zeros((blocks, a), dtype=np.int64)  # [B, A]
+        self.block_value = np.zeros((blocks, a), dtype=np.float64)  # [B, A] sums of returns
+        self.block_child = np.full((blocks, a), NONE, dtype=np.int64)  # [B, A] next agent's
+        size = 1 << (4 * capacity - 1).bit_length()  # a power of two >= 4 capacity
+        self.index = np.full(size, NONE, dtype=np.int64)  # hash set of node ids
+        self.counts = np.zeros(2, dtype=np.int64)
+
+    def clear(self) -> None:
+        self.counts[:] = 0
+        self.index[:] = NONE
+
+    @property
+    def n_nodes(self) -> int:
+        return int(self.counts[C_NODES])
+
+    @property
+    def n_blocks(self) -> int:
+        return int(self.counts[C_BLOCKS])
+
+    def free(self) -> int:
+        """How many nodes can still be made, each with a block an agent."""
+        blocks_left = self.agents * self.capacity - self.n_blocks
+        return min(self.capacity - self.n_nodes, blocks_left // self.agents)
+
+    @property
+    def nbytes(self) -> int:
+        return sum(
+            a.nbytes
+            for a in (
+                self.keys, self.node_visits, self.prior, self.node_block, self.block_visits,
+                self.block_value, self.block_child, self.index,
+            )
+        )  # fmt: skip
+
+    def grow(self, capacity: int, packed: int, missed: int) -> None:
+        """Make room for `capacity` nodes, keeping what is stored (rehashed; `packed` and
+        `missed`: the row's counter columns, which keys leave out)."""
+        if capacity <= self.capacity:
+            return
+        old = self.__dict__.copy()
+        used_nodes, used_blocks = self.n_nodes, self.n_blocks
+        self._allocate(capacity)
+        for name in ("keys", "node_visits", "prior", "node_block"):
+            getattr(self, name)[:used_nodes] = old[name][:used_nodes]
+        for name in ("block_visits", "block_value", "block_child"):
+            getattr(self, name)[:used_blocks] = old[name][:used_blocks]
+        self.counts[:] = old["counts"]
+        rebuild_team_index(self.keys, self.index, used_nodes, packed, missed)
