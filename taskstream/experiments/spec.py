@@ -396,6 +396,17 @@ class _Checker:
                     "hidden",
                     "got it with a population; allowed: one of the two (both draw the human)",
                 )
+            if config.has_team_block:
+                who = (
+                    "a pair with traits of its own"
+                    if config.is_pair
+                    else f"a team of {config.humans} + {config.robots}"
+                )
+                fail(
+                    "hidden",
+                    f"got it for {who}; allowed: a pair's human, with the scenario's fields "
+                    "(a team's humans are seen: draw them per trial with population)",
+                )
             try:
                 hidden = TraitPrior.from_table(table["hidden"], config)
             except ValueError as err:

@@ -177,6 +177,18 @@ def test_a_population_draws_each_humans_traits_and_every_allocator_meets_that_te
     assert stored.human_of(1).human_follow_prob == 0.9 and stored.human_traits
 
 
+def test_a_hidden_human_is_refused_for_a_team_when_the_file_is_checked():
+    """Its trials would all fail (a hidden human's trial is a pair's): the file is refused
+    first, in one line naming the key."""
+    text = FILE.replace("humans = [1, 2]", "humans = 2\nhidden = { lr_bias = [0, 4] }")
+    assert text != FILE
+    with pytest.raises(
+        ExperimentFileError, match=r"scenario\[0\]\.hidden: got it for a team of 2 \+ 2"
+    ) as e:
+        parse(text)
+    assert "population" in str(e.value) and "\n" not in str(e.value)
+
+
 def test_a_population_of_human_models_is_refused_for_a_team():
     text = POPULATION.replace(
         'lr_bias = { draw = "cells" }', 'human = { draw = "choice", values = ["paper"] }'
