@@ -8,7 +8,7 @@ import json
 from ..conveyor import ConveyorModel
 from ..exact import MAX_SOLVE_BYTES, estimated_bytes, exact_values
 from ..exact.clairvoyant import MAX_BOUND_BYTES, RELAXATIONS, bound_values
-from ..exact.team import needs_team_solver
+from ..exact.team import MAX_TEAM_BYTES, needs_team_solver
 from .common import CliError, add_scenario_flags, int_arg, scenario_from_args
 
 
@@ -35,7 +35,7 @@ def add_parser(commands, argv: list[str]) -> None:
         metavar="MB",
         help="refuse configurations whose solve would allocate more than this many MiB "
         f"(default {MAX_SOLVE_BYTES // 2**20}: n <= 7 at horizon 30; for the bound alone "
-        f"{MAX_BOUND_BYTES // 2**20})",
+        f"{MAX_BOUND_BYTES // 2**20}; a team's {MAX_TEAM_BYTES // 2**20})",
     )
     parser.add_argument(
         "--bound-only",
@@ -66,17 +66,17 @@ def run(args: argparse.Namespace) -> int:
     team = needs_team_solver(config)
     bar = None if args.json else _ProgressBar()
     mb = args.max_memory_mb
-    limit = MAX_SOLVE_BYTES if mb is None else mb * 2**20
+    limit = None if mb is None else mb * 2**20  # None: each solver's own default
     bound_only = args.bound_only or args.relax is not None or args.checkpoint is not None
     try:
         if not bound_only and args.arrivals != "bernoulli" and not team:
-            bound_only = estimated_bytes(config) > limit
+            bound_only = estimated_bytes(config) > (limit or MAX_SOLVE_BYTES)
         if bound_only:
             values = bound_values(
                 config,
                 args.arrivals,
                 relax=args.relax,
-                max_bytes=MAX_BOUND_BYTES if mb is None else limit,
+                max_bytes=limit,
                 parallel=True,
                 progress=bar,
                 checkpoint=args.checkpoint,

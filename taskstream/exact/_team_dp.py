@@ -5,8 +5,8 @@ values of a stage from the next one's (`team.py` drives them).
 (location, holds a box, tiredness code), each robot's (location, holds a box), then the
 n belt bits, so the arrival is the entry cell's bit n - 1 as in the pair's index. A
 tiredness code numbers the (time since rest, tiredness) pairs that human can reach
-(`space.build_space` of its own traits). Stages are sorted arrays of keys, looked up by
-binary search: only the reachable states take room.
+(`space.build_space` of its own traits). Stages are sorted arrays of keys, looked up
+through a hash index (`index_of`): only the reachable states take room.
 
 **Grouping, agent by agent.** In the team's step (`kernel.team_outcome`, docs/scenario.md
 "A team") each agent's action and outcome enter only through its tentative result: a

@@ -6,7 +6,7 @@ from ..allocators.base import Allocator
 from ..conveyor import ConveyorModel, ConveyorState, make_arrivals
 from ..conveyor.arrivals import FixedArrivals
 from .solve import MAX_SOLVE_BYTES, cached_solve, check_size, default_sequence, world_config
-from .team import cached_solve_team, needs_team_solver
+from .team import MAX_TEAM_BYTES, cached_solve_team, needs_team_solver
 
 
 class OptimalAllocator(Allocator):
@@ -34,17 +34,18 @@ class OptimalAllocator(Allocator):
         arrivals: str = "bernoulli",
         max_bytes: int | None = None,
     ) -> None:
-        limit = MAX_SOLVE_BYTES if max_bytes is None else max_bytes
-        if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
-            raise ValueError(f"max_bytes: got {limit!r}; allowed: an integer >= 1")
         source = make_arrivals(arrivals, model.config.p_arrival)
         config = world_config(model.config, source)
+        self.team = needs_team_solver(config)
+        default = MAX_TEAM_BYTES if self.team else MAX_SOLVE_BYTES
+        limit = default if max_bytes is None else max_bytes
+        if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
+            raise ValueError(f"max_bytes: got {limit!r}; allowed: an integer >= 1")
         self.clairvoyant = isinstance(source, FixedArrivals)
         if self.clairvoyant:
             sequence = tuple(int(b) for b in source.draw(config.horizon))
         else:
             sequence = default_sequence(config)
-        self.team = needs_team_solver(config)
         if self.team:
             self.solution = cached_solve_team(config, sequence, limit)
         else:

@@ -38,7 +38,7 @@ from . import _dp, _successors
 from ._hashing import EMPTY, grow, slot
 from .checkpoint import Checkpoint
 from .space import build_space, state_index
-from .team import needs_team_solver, team_values
+from .team import MAX_TEAM_BYTES, needs_team_solver, team_values
 
 #: Largest memory (bytes) `clairvoyant_bound` accepts to hold by default (its stages'
 #: keys, two stages' values and the forward pass's hash set, counted as it goes).
@@ -316,7 +316,7 @@ def bound_values(
     arrivals="paper",
     *,
     relax: str | None = None,
-    max_bytes: int = MAX_BOUND_BYTES,
+    max_bytes: int | None = None,
     parallel: bool = False,
     progress: Callable[[str, int, int], None] | None = None,
     checkpoint: str | Path | None = None,
@@ -339,8 +339,9 @@ def bound_values(
         source = make_arrivals(arrivals, config.p_arrival)
         return team_values(
             replace(config, planner_arrivals=None), source, bound=True, parallel=parallel,
-            progress=progress,
+            max_bytes=MAX_TEAM_BYTES if max_bytes is None else max_bytes, progress=progress,
         )  # fmt: skip
+    max_bytes = MAX_BOUND_BYTES if max_bytes is None else max_bytes
     b = clairvoyant_bound(
         config, arrivals, relax=relax, max_bytes=max_bytes, parallel=parallel,
         progress=progress, checkpoint=checkpoint,

@@ -30,7 +30,7 @@ from ..conveyor.arrivals import (
 from ..conveyor.state import encode
 from . import _dp
 from .space import StateSpace, build_space, state_index, table_size, tabled_position
-from .team import needs_team_solver, team_values
+from .team import MAX_TEAM_BYTES, needs_team_solver, team_values
 
 #: The paper's allocators whose exact values the backward pass computes.
 ALLOCATORS = ("random", "greedy", "heuristic")
@@ -324,7 +324,7 @@ def exact_values(
     *,
     rules: str = "spec",
     progress: Callable[[str, int, int], None] | None = None,
-    max_bytes: int = MAX_SOLVE_BYTES,
+    max_bytes: int | None = None,
     bound: bool = False,
 ) -> dict:
     """The exact figures for `config` under `arrivals`, as one JSON-ready dict.
@@ -359,7 +359,9 @@ def exact_values(
         )
     variants = RULE_PRESETS[rules]
     if needs_team_solver(config):
-        return team_values(config, source, rules=rules, progress=progress)
+        limit = MAX_TEAM_BYTES if max_bytes is None else max_bytes
+        return team_values(config, source, rules=rules, max_bytes=limit, progress=progress)
+    max_bytes = MAX_SOLVE_BYTES if max_bytes is None else max_bytes
     if bound and fixed and estimated_bytes(config) > max_bytes:
         from .clairvoyant import bound_values
 

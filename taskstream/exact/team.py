@@ -77,8 +77,8 @@ class TeamSpace:
 def needs_team_solver(config: ConveyorConfig) -> bool:
     """Whether `config` is a team, or a pair whose agents have traits of their own: what
     the pair's solver (its index holds one human and one robot of the scenario's traits)
-    cannot take."""
-    return not config.is_pair or bool(config.human_traits or config.robot_traits)
+    cannot take: the configurations whose parameters hold a team block."""
+    return config.has_team_block
 
 
 def check_team(config: ConveyorConfig) -> None:
@@ -166,9 +166,15 @@ class TeamSolution:
                 "the clairvoyant optimum alone)"
             )
         t = state.time_step
-        key = self.space.key(ConveyorModel(self.config).encode(state))
+        key = self.space.key(_model(self.config).encode(state))
         pos = tabled_position(stages, t, key, self.config.horizon)
         return unpack_joint(int(table[t][pos]), self.config)
+
+
+@lru_cache(maxsize=4)
+def _model(config: ConveyorConfig) -> ConveyorModel:
+    """The model a solution encodes states with, built once (an allocator asks each step)."""
+    return ConveyorModel(config)
 
 
 @lru_cache(maxsize=2)
@@ -276,6 +282,7 @@ def solve_team(
     policy: list = []
     if bound_only and sequence is None:
         raise ValueError("bound_only: needs a fixed sequence (the bound is on one sequence)")
+    bits = None if sequence is None else _sequence_bits(sequence, horizon)
     if not bound_only:
         both = [_team_dp.BOTH_ARRIVALS] * horizon
         stages, policy, row = _passes(
@@ -285,12 +292,7 @@ def solve_team(
         )  # fmt: skip
         values["bernoulli"] = _read(row, base, _MODEL_NAMES)
     fixed_stages = clairvoyant = None
-    if sequence is not None:
-        bits = [int(b) for b in sequence[:horizon]]
-        if len(bits) < horizon or any(b not in (0, 1) for b in bits):
-            raise ValueError(
-                f"sequence: got {sequence!r}; allowed: at least {horizon} bits, each 0 or 1"
-            )
+    if bits is not None:
 
         def given_of(t, block):
             if bound_only:
@@ -406,10 +408,31 @@ def team_values(
     return result
 
 
+def _sequence_bits(sequence, horizon: int) -> list[int]:
+    """The first `horizon` bits of a fixed arrival `sequence`, refused in one line unless
+    there are that many, each 0 or 1."""
+    bits = list(sequence[:horizon])
+    if len(bits) < horizon or any(b not in (0, 1) for b in bits):
+        raise ValueError(
+            f"sequence: got {tuple(sequence)!r}; allowed: at least {horizon} bits, each 0 or 1"
+        )
+    return [int(b) for b in bits]
+
+
 def pack_joint(actions, config: ConveyorConfig) -> int:
     """`unpack_joint` undone: actions in the joint action's order (robots, then humans)
-    as the solve's joint action index."""
+    as the solve's joint action index; anything else is refused in one line."""
     width = config.n + 4
+    agents = config.humans + config.robots
+    if (
+        not isinstance(actions, (tuple, list))
+        or len(actions) != agents
+        or not all(isinstance(a, (int, np.integer)) and 0 <= a < width for a in actions)
+    ):
+        raise ValueError(
+            f"policy: returned {actions!r}; allowed: {agents} action indices from 0 to "
+            f"{width - 1}, robots first, then humans"
+        )
     kernel_order = list(actions[config.robots :]) + list(actions[: config.robots])
     joint = 0
     for a in kernel_order:
@@ -436,7 +459,7 @@ def evaluate_policy(
     arrivals = (
         [_team_dp.BOTH_ARRIVALS] * horizon
         if sequence is None
-        else [int(b) for b in sequence[:horizon]]
+        else _sequence_bits(sequence, horizon)
     )
     row = np.zeros(state_size(config.humans, config.robots), dtype=np.int64)
     tables = (space.locations, space.code_tsr, space.code_bits, space.n_codes)

@@ -123,3 +123,31 @@ def test_the_pairs_own_options_are_refused_for_a_team_in_one_line(option, value)
     with pytest.raises(ValueError, match=rf"^{option}: got {value!r} for a team; allowed: ") as e:
         ts.make_allocator("joint", model, iterations=10, **{option: value})
     assert "\n" not in str(e.value)
+
+
+def test_a_full_table_degrades_without_error():
+    """A table of 1 MiB fills within each decision: the search stops making nodes and
+    blocks, values the walk's end by a rollout, and keeps answering a valid action an
+    agent."""
+    config = ts.ConveyorConfig(n=3, humans=2, robots=1, horizon=10)
+    model = ts.ConveyorModel(config)
+    allocator = ts.make_allocator("joint", model, seed=1, iterations=20000, max_memory_mb=1)
+    limit = allocator.max_nodes
+    assert limit < 20000
+    record = ts.run_episode(model, allocator, "bernoulli", seed=2, horizon=4, trace=True)
+    assert record.steps == 4
+    table = allocator.workers[0].table
+    assert table.capacity <= limit and table.n_nodes <= table.capacity
+    assert table.n_blocks <= table.agents * table.capacity
+    assert table.nbytes <= 1.1 * 2**20
+    assert allocator.last.nodes >= 0.9 * limit  # it did fill up
+    for step in record.trace:
+        assert set(step.actions) == set(model.agent_names)
+
+
+def test_the_oracle_refuses_a_team_before_it_compiles_anything():
+    from taskstream.allocators.joint import OracleAllocator
+
+    model = ts.ConveyorModel(ts.ConveyorConfig(n=3, humans=2))
+    with pytest.raises(ValueError, match=r"^allocator 'oracle': got 2 humans and 1 robot"):
+        OracleAllocator(model, iterations=10)

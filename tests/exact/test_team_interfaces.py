@@ -99,3 +99,28 @@ def test_joint_action_indices_round_trip():
     config = ConveyorConfig(n=3, humans=2, robots=2)
     for actions in [(0, 1, 2, 3), (6, 5, 4, 0), (6, 6, 6, 6)]:
         assert unpack_joint(pack_joint(actions, config), config) == actions
+
+
+def test_a_teams_memory_limit_is_the_callers():
+    """`exact_values` and the bound hand their max_bytes to the team's solve, which refuses
+    in one line once its stages would hold more."""
+    config = ConveyorConfig(n=3, humans=2, robots=1, horizon=12)
+    with pytest.raises(ValueError, match=r"^n: got 3 with 2 humans and 1 robots .*max_bytes\)$"):
+        exact_values(config, "paper", max_bytes=10_000)
+    from taskstream.exact.clairvoyant import bound_values
+
+    with pytest.raises(ValueError, match=r"allowed: at most 0\.00 GB \(max_bytes\)$"):
+        bound_values(config, "paper", max_bytes=1_000)
+
+
+def test_a_bad_sequence_or_policy_answer_is_refused_in_one_line():
+    config = ConveyorConfig(**TINY)
+    for sequence in ((1, 0), (1, 0, 2, 1), ("1", 0, 1, 1)):
+        with pytest.raises(ValueError, match=r"^sequence: got .*; allowed: at least 4 bits"):
+            solve_team(config, sequence)
+        with pytest.raises(ValueError, match=r"^sequence: got "):
+            evaluate_policy(config, lambda state: (0, 0, 0), sequence)
+    width = config.n + 4
+    for answer in ((0, 0), (0, 0, width), (0, 0, -1), "abc", (0.0, 0, 0)):
+        with pytest.raises(ValueError, match=r"^policy: returned .*; allowed: 3 action indices"):
+            evaluate_policy(config, lambda state, a=answer: a)

@@ -19,6 +19,7 @@ import numpy as np
 
 from ...conveyor import ConveyorModel
 from ...conveyor.layout import belt_column
+from ...conveyor.team import require_pair
 from ..base import SearchingAllocator, options_signature
 from ..checks import check_budget, check_known, is_int, is_real
 from ..delivery import harmonic_tail
@@ -145,9 +146,10 @@ class JointStats:
     nodes: int
     reused_visits: int
     """Visits the root already had when the decision started (kept from earlier ones)."""
-    best: tuple[tuple[str, str, int, float], ...]
+    best: tuple[tuple, ...]
     """(robot, human, visits, mean return to go by delivery) of the root's most visited
-    joint actions, most visited first."""
+    joint actions, most visited first; a team's ((every agent's action, robots first),
+    visits, mean)."""
 
 
 @dataclass(frozen=True)
@@ -195,16 +197,21 @@ class _Worker:
         self.types = types
         self.drawn = np.zeros(len(types.cumulative), dtype=np.int64)
         """How many iterations of this decision simulated each type."""
-        self.root = int(
+        self.root = self._root(types)
+        self.done = 0
+        self.walked = 0
+        return int(t.node_visits[self.root])
+
+    def _root(self, types: _Types) -> int:
+        """The node of the decision's root row, made if the table has none."""
+        t = self.table
+        return int(
             js.root_node_of(
                 t.keys, t.index, t.counts, t.node_visits, t.prior, t.arm_visits, t.arm_value,
                 t.arm_block, types.roots[types.first], types.params[types.first],
                 self.owner.rule, self.rng, types.seen,
             )
         )  # fmt: skip
-        self.done = 0
-        self.walked = 0
-        return int(t.node_visits[self.root])
 
     def make_room(self, iterations: int) -> None:
         """Grow the table so that `iterations` more fit, up to the memory limit."""
@@ -257,25 +264,16 @@ class _Worker:
 class _TeamWorker(_Worker):
     """A worker of a team's search (`team_search.py`): one tree level an agent."""
 
-    def prepare(self, types: _Types) -> int:
+    def _root(self, types: _Types) -> int:
         t = self.table
-        full = t.capacity >= self.owner.max_nodes and t.free() < t.capacity // 4
-        if not self.owner.settings.reuse or full:
-            t.clear()
-        self.make_room(1)
-        self.types = types
-        self.drawn = np.ones(1, dtype=np.int64)
         self.row = types.roots[0]
-        self.root = int(
+        return int(
             ts.team_root_node(
                 t.keys, t.index, t.counts, t.node_visits, t.prior, t.node_block, t.block_visits,
                 t.block_value, t.block_child, self.row, types.params[0], self.owner.rule,
                 self.rng,
             )
         )  # fmt: skip
-        self.done = 0
-        self.walked = 0
-        return int(t.node_visits[self.root])
 
     def run(self, iterations: int) -> None:
         t = self.table
@@ -287,7 +285,7 @@ class _TeamWorker(_Worker):
             iterations, self.types.opts, owner.rule, owner.tail, self.rng,
         )  # fmt: skip
         self.done += iterations
-        self.drawn[0] = self.done
+        self.drawn[0] += iterations
 
     def block_of(self, arms: tuple[int, ...]) -> int:
         """The root's block reached by trying `arms` level by level (NONE: never tried)."""
@@ -372,6 +370,8 @@ class JointAllocator(SearchingAllocator):
     }
 
     def __init__(self, model: ConveyorModel, seed: int | None = None, **options) -> None:
+        if not self.teams:  # before anything is compiled (the oracle)
+            require_pair(model.config, f"allocator {self.name!r}")
         check_known("joint", options, JointConfig)
         if options.get("iterations") is None and options.get("time_limit") is None:
             options["iterations"] = 2000
