@@ -39,6 +39,7 @@ from ..conveyor.layout import (
     human_column,
     robot_column,
 )
+from ._dp import _argmax
 from ._hashing import EMPTY, grow, slot
 
 OPTIMAL = 0
@@ -52,9 +53,6 @@ N_OPTIMAL_COLUMNS = 2  # the optimum alone
 
 #: `arrival` of the passes: both arrivals under the planner's model (else a fixed 0/1).
 BOTH_ARRIVALS = 2
-
-#: Two joint actions' values closer than this (relative) tie: the lower index wins.
-TIE_TOLERANCE = 1e-12
 
 
 @njit(cache=True)
@@ -348,20 +346,6 @@ def _contract(w, n_cols, col, total, x, width, agents, buf_a, buf_b):
 
 
 @njit(cache=True)
-def _argmax(q, size):
-    """The first joint action whose value is within TIE_TOLERANCE of the best."""
-    best = q[0]
-    for a in range(1, size):
-        if q[a] > best:
-            best = q[a]
-    slack = TIE_TOLERANCE * max(1.0, abs(best))
-    for a in range(size):
-        if q[a] >= best - slack:
-            return a
-    return 0
-
-
-@njit(cache=True)
 def _action_dist(x, agent, a, n, dist):
     """dist[group] = P(group | action a) of one agent; a = PACKED_RANDOM_CELL: the mean
     of the n gotos (a robot the rule sends to a random cell); a < 0: the mean of all."""
@@ -450,7 +434,7 @@ def backward(
                     w[base + c + 1] = d + v_next[j, c + 1]
         row = v_cur[b]
         q = _contract(w, n_cols, OPTIMAL, total, x, width, agents, buf_a, buf_b)
-        best = _argmax(q, joint)
+        best = _argmax(q[:joint])  # the pair's tie rule: the first within tolerance
         policy[b] = best
         value = q[best]
         _dist_of_joint(x, best, agents, n, dist)
