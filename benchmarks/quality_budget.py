@@ -16,6 +16,14 @@ Two measures, both paired on the same trials:
   (`taskstream.experiments.corrected`: the same mean, a small fraction of the noise),
   and the gaps are those of the corrected returns.
 
+`--belief rate` or `--belief list` (with a fixed sequence) tells the lookahead's searches
+of the stream the cell will meet (`arrival_belief`: the sequence's rate, or the sequence
+itself as a schedule) in place of the planners' belief, which under the authors' rules
+at n = 9 and 13 is Bernoulli(0.5):
+
+    python benchmarks/quality_budget.py --n 13 --preset boxpusher --arrivals boxpusher \
+        --bound 57.995778 --budgets 0.1 --searches lookahead --belief list --corrected
+
 Trials run in a pool of `--processes` (default 2), one decision budget per core; run it
 on an otherwise idle machine, since a time budget buys what the core gives.
 
@@ -81,9 +89,11 @@ class _Regret:
 def _trials(job) -> list[tuple[float, ...]]:
     """(regret or return, optimal allocator's return or nan, iterations a decision, and
     the two returns corrected, or nan)."""
-    config, search, budget, seeds, arrivals, corrected = job
+    config, search, budget, seeds, arrivals, corrected, belief = job
     model = ts.ConveyorModel(config)
     name, options = SEARCHES[search]
+    if belief is not None and name == "lookahead":
+        options = {**options, "arrival_belief": belief}
     allocator = ts.make_allocator(name, model, seed=0, time_limit=budget, **options)
     out = []
     if arrivals == "bernoulli":
@@ -129,10 +139,24 @@ def main() -> None:
     parser.add_argument(
         "--markdown", action="store_true", help="the table in one piece, the notes after it"
     )
+    parser.add_argument(
+        "--belief",
+        choices=("rate", "list"),
+        default=None,
+        help="with a fixed sequence: the lookahead told of its rate, or of it as a schedule",
+    )
     args = parser.parse_args()
     if args.corrected and args.arrivals == "bernoulli":
         parser.error("--corrected: for a fixed sequence (--arrivals); regrets need none")
+    if args.belief and args.arrivals == "bernoulli":
+        parser.error("--belief: for a fixed sequence (--arrivals)")
     config = ts.ConveyorConfig.preset(args.preset, n=args.n)
+    belief = None
+    if args.belief:
+        bits = [int(b) for b in ts.make_arrivals(args.arrivals).draw(config.horizon)]
+        rate = round(sum(bits) / len(bits), 4)
+        belief = rate if args.belief == "rate" else {"process": "schedule", "p": bits}
+        print(f"the lookahead told of {args.belief}: {belief}")
     if args.arrivals == "bernoulli":
         tic = time.perf_counter()
         v_star = _solution(config).values["bernoulli"]["optimal"][0]
@@ -148,7 +172,10 @@ def main() -> None:
         returns = {}
         for search in args.searches:
             parts = [seeds[i :: args.processes] for i in range(args.processes)]
-            jobs = [(config, search, budget, part, args.arrivals, args.corrected) for part in parts]
+            jobs = [
+                (config, search, budget, part, args.arrivals, args.corrected, belief)
+                for part in parts
+            ]
             with ProcessPoolExecutor(args.processes) as pool:
                 rows = [row for result in pool.map(_trials, jobs) for row in result]
             rows = np.array(rows)

@@ -163,4 +163,7 @@ def test_a_stored_bound_stands_for_exactly_its_configuration():
     assert stored_bound(ConveyorConfig(n=13, horizon=20), "paper") is None
     boxpusher9 = ConveyorConfig.preset("boxpusher", n=9)
     assert stored_bound(boxpusher9, "boxpusher").total_reward == 58.651407
+    boxpusher13 = ConveyorConfig.preset("boxpusher", n=13)
+    assert stored_bound(boxpusher13, "boxpusher").total_reward == 57.995778
+    assert stored_bound(boxpusher13, "paper") is None
     assert len({(b.preset, b.arrivals, b.n) for b in stored_bounds()}) == len(stored_bounds())
