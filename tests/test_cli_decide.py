@@ -81,5 +81,10 @@ def test_decide_takes_a_teams_state(tmp_path, capsys):
     assert answer["iterations"] == 200 and list(answer["actions"]) == list(model.agent_names)
     best = answer["best"][0]
     assert list(best["actions"]) == list(model.agent_names) and best["visits"] > 0
-    code, out, err = run_main(argv[:3] + ["joint"] + argv[4:], capsys)
-    assert code == 2 and "allocator 'joint': got 2 humans and 2 robots" in err
+    code, out, err = run_main(argv[:3] + ["joint", "--iterations", "200"] + argv[4:], capsys)
+    assert code == 0, err
+    answer = json.loads(out)
+    assert answer["iterations"] == 200 and list(answer["actions"]) == list(model.agent_names)
+    assert list(answer["best"][0]["actions"]) == list(model.agent_names)
+    code, out, err = run_main(argv[:3] + ["lookahead"] + argv[4:], capsys)
+    assert code == 2 and "allocator 'lookahead': got 2 humans and 2 robots" in err

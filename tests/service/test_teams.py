@@ -339,7 +339,8 @@ def test_a_pair_only_allocator_on_a_team_is_refused_in_one_line(client, name):
             "heuristic",
             "scenario.hidden",
         ),  # a pair with traits of its own is seen too
-        ({**TEAM, "hidden": {"lr_bias": "cells"}}, "belief-search", "allocator.name"),
+        # the scenario is refused before the allocator that would plan for it
+        ({**TEAM, "hidden": {"lr_bias": "cells"}}, "belief-search", "scenario.hidden"),
     ],
 )
 def test_a_hidden_human_team_is_refused(client, scenario, allocator, path):
