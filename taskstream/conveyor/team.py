@@ -127,8 +127,8 @@ def require_pair(config, what: str) -> None:
     silently ignore (it reads the scenario's fields)."""
     if not config.is_pair:
         raise ValueError(
-            f"{what}: got {_count(config.humans, 'human')} and "
-            f"{_count(config.robots, 'robot')}; allowed: one of each for now "
+            f"{what}: got {counted(config.humans, 'human')} and "
+            f"{counted(config.robots, 'robot')}; allowed: one of each for now "
             "(ConveyorModel.team_transitions and team_step step a team)"
         )
     if config.human_traits or config.robot_traits:
@@ -138,5 +138,6 @@ def require_pair(config, what: str) -> None:
         )
 
 
-def _count(number: int, noun: str) -> str:
+def counted(number: int, noun: str) -> str:
+    """ "3 humans", "1 robot": a number of a noun, for one-line messages."""
     return f"{number} {noun}" + ("" if number == 1 else "s")

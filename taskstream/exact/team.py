@@ -24,6 +24,7 @@ import numpy as np
 from ..allocators.rules import SPEC_GREEDY, SPEC_HEURISTIC, RuleSettings
 from ..conveyor import ConveyorConfig, ConveyorModel
 from ..conveyor.layout import state_size
+from ..conveyor.team import counted
 from ..conveyor.team_state import own_config
 from . import _team_dp
 from .space import build_space, check_finite_human, check_no_regime, tabled_position
@@ -213,7 +214,8 @@ def _check_memory(config, stages, n_cols, max_bytes) -> None:
     need = sum(2 * stage.nbytes for stage in stages) + 8 * n_cols * 2 * max(map(len, stages))
     if need > max_bytes:
         raise ValueError(
-            f"n: got {config.n} with {config.humans} humans and {config.robots} robots "
+            f"n: got {config.n} with {counted(config.humans, 'human')} and "
+            f"{counted(config.robots, 'robot')} "
             f"(horizon {config.horizon}), an exact solve holding over {need / 1e9:.2f} GB "
             f"by stage {len(stages) - 1} ({len(stages[-1]):,} states); allowed: at most "
             f"{max_bytes / 1e9:.2f} GB (max_bytes)"

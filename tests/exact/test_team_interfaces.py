@@ -105,7 +105,7 @@ def test_a_teams_memory_limit_is_the_callers():
     """`exact_values` and the bound hand their max_bytes to the team's solve, which refuses
     in one line once its stages would hold more."""
     config = ConveyorConfig(n=3, humans=2, robots=1, horizon=12)
-    with pytest.raises(ValueError, match=r"^n: got 3 with 2 humans and 1 robots .*max_bytes\)$"):
+    with pytest.raises(ValueError, match=r"^n: got 3 with 2 humans and 1 robot .*max_bytes\)$"):
         exact_values(config, "paper", max_bytes=10_000)
     from taskstream.exact.clairvoyant import bound_values
 
