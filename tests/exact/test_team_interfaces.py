@@ -9,20 +9,11 @@ import numpy as np
 import pytest
 
 from taskstream import ConveyorConfig, ConveyorModel, make_allocator
-from taskstream.cli import main
 from taskstream.exact import exact_values
 from taskstream.exact.team import evaluate_policy, pack_joint, solve_team, unpack_joint
+from tests.test_cli import run_main
 
 TINY = {"n": 2, "horizon": 4, "humans": 2, "robots": 1}
-
-
-def run_main(argv, capsys):
-    try:
-        code = main(argv)
-    except SystemExit as exit_:
-        code = exit_.code
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_optimal_cli_solves_a_team(capsys):
