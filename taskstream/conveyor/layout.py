@@ -67,6 +67,15 @@ def robot_column(humans, j):
 
 
 @njit(cache=True, inline="always")
+def agent_column(humans, agent):
+    """The first column of agent `agent`'s block, agents in the kernel's order (the
+    humans, then the robots)."""
+    if agent < humans:
+        return human_column(humans, agent)
+    return robot_column(humans, agent - humans)
+
+
+@njit(cache=True, inline="always")
 def belt_column(humans, robots):
     """The belt's column; packed, missed and the time step follow it."""
     return HUMAN_FIELDS * humans + ROBOT_FIELDS * robots

@@ -8,16 +8,10 @@ tiredness code numbers the (time since rest, tiredness) pairs that human can rea
 (`space.build_space` of its own traits). Stages are sorted arrays of keys, looked up
 through a hash index (`index_of`): only the reachable states take room.
 
-**Grouping, agent by agent.** In the team's step (`kernel.team_outcome`, docs/scenario.md
-"A team") each agent's action and outcome enter only through its tentative result: a
-human's `kernel.human_tentative` (location, picks, puts, rest took effect), a robot's
-`kernel.robot_tentative_at` (location, picks, puts); conflicts, fatigue, the belt and the
-counters are a deterministic function of those. So each agent's (action, outcome) pairs
-are grouped by that result, the step is run once for each combination of groups (about
-(n + 5)^agents kernel calls a state, where every joint action and outcome would be about
-(n + 4)^agents (n + 1)^humans 3^robots), and a joint action's value is
-Q(a_0, .., a_last) = sum over groups g of prod_i P_i(g_i | a_i) W[g], contracted one agent
-at a time (`_contract`). W[g] is the expected reward and next value of combination g.
+**Grouping, agent by agent** (`conveyor.outcome_groups`, which says why it is exact):
+the step runs once for each combination of the agents' outcome groups, and a joint
+action's value is contracted from W[g], the expected reward and next value of
+combination g, one agent at a time.
 
 Columns of a value row: (reward, packed) pairs of the optimum (under the planner's model
 of arrivals, or the clairvoyant one under a fixed sequence), random, greedy, heuristic,
@@ -39,6 +33,14 @@ from ..conveyor.layout import (
     human_column,
     robot_column,
 )
+from ..conveyor.outcome_groups import (
+    combination_step,
+    contract,
+    group_outcomes,
+    group_workspace,
+    most_groups,
+    next_combination,
+)
 from ._dp import _argmax
 from ._hashing import EMPTY, grow, slot
 
@@ -53,13 +55,6 @@ N_OPTIMAL_COLUMNS = 2  # the optimum alone
 
 #: `arrival` of the passes: both arrivals under the planner's model (else a fixed 0/1).
 BOTH_ARRIVALS = 2
-
-
-@njit(cache=True)
-def most_groups(n):
-    """The most groups an agent's (action, outcome) pairs fall in: n gotos' landing
-    cells, the drop-off, staying put, a pickup, a putdown, a rest."""
-    return n + 5
 
 
 @njit(cache=True)
@@ -116,39 +111,17 @@ def decode_key(key, n, humans, robots, locations, code_tsr, code_bits, n_codes, 
 
 @njit(cache=True)
 def workspace(n, agents, row_size):
-    """The arrays one pass reuses for every state (see `expand`)."""
-    width = n + 4
-    cases = n + 1
-    most = most_groups(n)
-    combos = most**agents
+    """The arrays one pass reuses for every state: `outcome_groups.group_workspace`'s,
+    then each combination's successor key and packed, the state and a scratch row."""
+    gw = group_workspace(n, agents)
+    combos = most_groups(n) ** agents
     return (
-        np.zeros((width, agents, cases), dtype=np.int64),  # failed
-        np.zeros((width, agents, cases), dtype=np.int64),  # dests
-        np.zeros((width, agents, cases), dtype=np.float64),  # probs
-        np.zeros((width, agents), dtype=np.int64),  # counts
-        np.zeros((agents, width, cases), dtype=np.int64),  # group_of
-        np.zeros(agents, dtype=np.int64),  # n_groups
-        np.zeros((agents, most), dtype=np.int64),  # rep_action
-        np.zeros((agents, most), dtype=np.int64),  # rep_case
-        np.zeros((agents, most), dtype=np.int64),  # group keys
+        gw[0], gw[1], gw[2], gw[3], gw[4], gw[5], gw[6], gw[7], gw[8],
         np.zeros(combos, dtype=np.int64),  # successor key of each combination
         np.zeros(combos, dtype=np.int64),  # its packed
         np.zeros(row_size, dtype=np.int64),  # the state
         np.zeros(row_size, dtype=np.int64),  # scratch
-    )
-
-
-@njit(cache=True, inline="always")
-def _next_combination(digit, n_groups, agents):
-    """Advance the counter `digit` over the combinations of groups, the last agent's
-    fastest."""
-    agent = agents - 1
-    while agent >= 0:
-        digit[agent] += 1
-        if digit[agent] < n_groups[agent]:
-            return
-        digit[agent] = 0
-        agent -= 1
+    )  # fmt: skip
 
 
 @njit(cache=True)
@@ -156,75 +129,25 @@ def expand(key, t, p, locations, code_start, code_tsr, code_bits, n_codes, arriv
     """Decode `key` (stage t) into the workspace's state, group every agent's outcomes and
     write the successor key (with `arrival` 0/1 at the entry cell) and packed of each
     combination of groups, the last agent's group fastest. Returns the combinations."""
-    failed, dests, probs, counts, group_of, n_groups, rep_action, rep_case, gkeys = x[:9]
+    n_groups = x[5]
     succ, packed, s, nxt = x[9:]
     k = step_constants(p)
     n = k.n
     humans = k.humans
     robots = k.robots
     agents = humans + robots
-    width = n + 4
     decode_key(key, n, humans, robots, locations, code_tsr, code_bits, n_codes, t, s)
     g = belt_column(humans, robots)
-    belt = s[g]
-    everyone = np.int64(0)
-    for a in range(width):
-        everyone = np.int64(0)
-        for agent in range(agents):
-            everyone |= np.int64(a) << (kernel.AGENT_BITS * agent)
-        kernel.team_agent_outcomes(s, everyone, p, k, failed[a], dests[a], probs[a], counts[a])
-    for agent in range(agents):
-        found = 0
-        human = agent < humans
-        column = human_column(humans, agent) if human else robot_column(humans, agent - humans)
-        for a in range(width):
-            for c in range(counts[a, agent]):
-                if human:
-                    pos, picks, puts, rested = kernel.human_tentative(
-                        s[column + AT_POS], s[column + AT_HAS_BOX], belt, a,
-                        failed[a, agent, c] == 1, dests[a, agent, c], k,
-                    )  # fmt: skip
-                    gk = ((pos * 2 + picks) * 2 + puts) * 2 + rested
-                else:
-                    pos, picks, puts = kernel.robot_tentative_at(
-                        s, column, g, a, dests[a, agent, c], k
-                    )
-                    gk = (pos * 2 + picks) * 2 + puts
-                group = found
-                for e in range(found):
-                    if gkeys[agent, e] == gk:
-                        group = e
-                        break
-                if group == found:
-                    if found == rep_action.shape[1]:
-                        raise ValueError("an agent has more outcome groups than counted")
-                    gkeys[agent, found] = gk
-                    rep_action[agent, found] = a
-                    rep_case[agent, found] = c
-                    found += 1
-                group_of[agent, a, c] = group
-        n_groups[agent] = found
-    total = 1
-    for agent in range(agents):
-        total *= n_groups[agent]
+    total = group_outcomes(s, p, k, x)
     digit = np.zeros(agents, dtype=np.int64)
     for combo in range(total):
-        actions = np.int64(0)
-        failed_bits = np.int64(0)
-        landing = np.int64(0)
-        for agent in range(agents):
-            a = rep_action[agent, digit[agent]]
-            c = rep_case[agent, digit[agent]]
-            actions |= np.int64(a) << (kernel.AGENT_BITS * agent)
-            failed_bits |= failed[a, agent, c] << agent
-            landing |= dests[a, agent, c] << (kernel.AGENT_BITS * agent)
-        kernel.team_outcome_called(s, nxt, actions, failed_bits, landing, arrival, p)
+        combination_step(s, nxt, digit, arrival, p, x, agents)
         k_next = encode_key(nxt, n, humans, robots, locations, code_start, code_bits, n_codes)
         if k_next < 0:
             raise ValueError("a successor's tiredness is not among its human's codes")
         succ[combo] = k_next
         packed[combo] = nxt[g + 1]
-        _next_combination(digit, n_groups, agents)
+        next_combination(digit, n_groups, agents)
     return total
 
 
@@ -317,35 +240,6 @@ def _next_with(keys, j, k):
 
 
 @njit(cache=True)
-def _contract(w, n_cols, col, total, x, width, agents, buf_a, buf_b):
-    """Q of every joint action (a_0 most significant) for column `col` of w, one agent's
-    groups contracted into its actions at a time, the last agent first. Returns the
-    buffer holding Q (width ** agents entries)."""
-    counts, group_of, n_groups, probs = x[3], x[4], x[5], x[2]
-    for combo in range(total):
-        buf_a[combo] = w[combo * n_cols + col]
-    src = buf_a
-    dst = buf_b
-    suffix = 1  # the joint actions of the agents already contracted
-    prefix = total
-    for agent in range(agents - 1, -1, -1):
-        groups = n_groups[agent]
-        prefix //= groups
-        dst[: prefix * width * suffix] = 0.0
-        for pre in range(prefix):
-            for a in range(width):
-                out = (pre * width + a) * suffix
-                for c in range(counts[a, agent]):
-                    pr = probs[a, agent, c]
-                    inp = (pre * groups + group_of[agent, a, c]) * suffix
-                    for s in range(suffix):
-                        dst[out + s] += pr * src[inp + s]
-        suffix *= width
-        src, dst = dst, src
-    return src
-
-
-@njit(cache=True)
 def _action_dist(x, agent, a, n, dist):
     """dist[group] = P(group | action a) of one agent; a = PACKED_RANDOM_CELL: the mean
     of the n gotos (a robot the rule sends to a random cell); a < 0: the mean of all."""
@@ -375,7 +269,7 @@ def _expect(w, n_cols, c0, c1, total, x, agents, dist, row):
         if pr != 0.0:
             for c in range(c0, c1):
                 row[c] += pr * w[combo * n_cols + c]
-        _next_combination(digit, n_groups, agents)
+        next_combination(digit, n_groups, agents)
 
 
 @njit(cache=True)
@@ -433,7 +327,7 @@ def backward(
                     w[base + c] = d * weight + v_next[j, c]
                     w[base + c + 1] = d + v_next[j, c + 1]
         row = v_cur[b]
-        q = _contract(w, n_cols, OPTIMAL, total, x, width, agents, buf_a, buf_b)
+        q = contract(w, n_cols, OPTIMAL, total, x, width, agents, buf_a, buf_b)
         best = _argmax(q[:joint])  # the pair's tie rule: the first within tolerance
         policy[b] = best
         value = q[best]

@@ -35,9 +35,8 @@ from ...conveyor.kernel import (
 from ...conveyor.layout import (
     AT_HAS_BOX,
     AT_POS,
+    agent_column,
     belt_column,
-    human_column,
-    robot_column,
 )
 from ...conveyor.masks import useful_at
 from ..rules.choice import PACKED_RANDOM_CELL, team_rule_action
@@ -62,19 +61,11 @@ from .table import C_BLOCKS, C_NODES
 
 
 @njit(cache=True, inline="always")
-def _agent_column(k, agent):
-    """The first column of agent `agent`'s block, in the kernel's order."""
-    if agent < k.humans:
-        return human_column(k.humans, agent)
-    return robot_column(k.humans, agent - k.humans)
-
-
-@njit(cache=True, inline="always")
 def _allowed(s, k, agent, action, mode):
     """Whether `agent` may take `action` in `s` under the arms mode (`search.ARMS_*`)."""
     if mode != ARMS_USEFUL and mode != ARMS_LEGAL:
         return True
-    c = _agent_column(k, agent)
+    c = agent_column(k.humans, agent)
     pos, has_box = s[c + AT_POS], s[c + AT_HAS_BOX]
     if mode == ARMS_USEFUL:
         return useful_at(pos, has_box, s[belt_column(k.humans, k.robots)], action, k.n, k)

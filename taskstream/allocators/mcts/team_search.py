@@ -31,7 +31,7 @@ from ...conveyor.kernel import (
     team_step_called,
     team_step_reward,
 )
-from ...conveyor.layout import belt_column, human_column, robot_column, state_size
+from ...conveyor.layout import agent_column, belt_column, state_size
 from ..rules.choice import PACKED_RANDOM_CELL, team_rule_action
 from .search import (
     _attach_child,
@@ -59,18 +59,10 @@ from .tree import (
 
 
 @njit(cache=True, inline="always")
-def _agent_column(k, agent):
-    """The first column of agent `agent`'s block, in the kernel's order."""
-    if agent < k.humans:
-        return human_column(k.humans, agent)
-    return robot_column(k.humans, agent - k.humans)
-
-
-@njit(cache=True, inline="always")
 def _is_legal(s, k, agent, action):
     """Whether `action` is legal for `agent` in the authors' sense (`masks.is_legal`)."""
     n = k.n
-    c = _agent_column(k, agent)
+    c = agent_column(k.humans, agent)
     if action == n:
         return can_pickup(s[c], s[c + 1], s[belt_column(k.humans, k.robots)], n)
     if action == n + 2:
