@@ -8,7 +8,8 @@ solve's reachable (state, stage) pairs and seconds, V* (Bernoulli(p) arrivals), 
 clairvoyant bound on the sequence and the exact values on it of the V* policy, random,
 greedy and heuristic (with `--bound-only` the bound alone, over the sequence's states).
 With `--trials`, each search of `--searches` (MCTS as experiments/teams.toml widens it,
-and the joint search, one tree level an agent), `--budget` seconds a decision, plays that
+the joint search, one tree level an agent, and the lookahead, whose team decisions are
+one step deep and take milliseconds), `--budget` seconds a decision, plays that
 many trials on the sequence, the same seeds for each: its mean ± the 95% half-width, its
 gap below the bound (and below the V* policy's exact value on the sequence), and the
 paired difference of the last search to the first. `--no-solve`: the trials alone.
@@ -33,6 +34,7 @@ from taskstream.exact.team import solve_team
 SEARCHES = {
     "mcts": dict(rollout="heuristic", widening=0.7, exploration=1.5),
     "joint": {},
+    "lookahead": {},
 }
 
 

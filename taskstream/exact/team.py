@@ -449,12 +449,15 @@ def evaluate_policy(
     *,
     max_bytes: int = MAX_TEAM_BYTES,
     progress: Callable[[str, int, int], None] | None = None,
+    on_rows: bool = False,
 ) -> tuple[float, float]:
     """The exact (expected total reward, expected packed) of a stationary deterministic
     policy: `policy(state)` gives every agent's action (robots, then humans, as an
     allocator's `act`) in each reachable state, under the planner's model of arrivals or
     the fixed `sequence`. It asks the policy once a reachable state, in Python: minutes
-    for 2 + 1 at n = 3, where a trial asks it 30 times."""
+    for 2 + 1 at n = 3, where a trial asks it 30 times. `on_rows`: `policy(row)` is given
+    the state's kernel row instead (its packed and missed 0), as a searching allocator's
+    `search` takes it, which saves decoding a state a call."""
     space = build_team_space(config)
     model = ConveyorModel(config)
     horizon = config.horizon
@@ -471,7 +474,7 @@ def evaluate_policy(
         for b, key in enumerate(block):
             _team_dp.decode_key(int(key), config.n, config.humans, config.robots,
                                 space.locations, *tables[1:], t, row)  # fmt: skip
-            chosen[b] = pack_joint(policy(model.decode(row)), config)
+            chosen[b] = pack_joint(policy(row if on_rows else model.decode(row)), config)
         return chosen
 
     rules = (SPEC_GREEDY.vector(), SPEC_HEURISTIC.vector())

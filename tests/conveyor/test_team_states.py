@@ -12,7 +12,7 @@ import pytest
 
 import taskstream
 from taskstream.allocators import make_allocator
-from taskstream.allocators.lookahead import LookaheadAllocator
+from taskstream.allocators.joint import OracleAllocator
 from taskstream.allocators.rules.uniform import RandomAllocator
 from taskstream.conveyor import (
     ConveyorConfig,
@@ -479,19 +479,22 @@ TRAITS = (
 )
 
 
-PLAYING = "; the allocators that play a team: fifo, greedy, heuristic, joint, mcts, optimal, random"
+PLAYING = (
+    "; the allocators that play a team: fifo, greedy, heuristic, joint, lookahead, mcts, "
+    "optimal, random"
+)
 
 
 def test_the_pair_only_searches_refuse_a_team():
     team = ConveyorModel(ConveyorConfig(humans=2))
     own = ConveyorModel(ConveyorConfig(human_traits=[{"lr_bias": 2}]))
     for model, tail in ((team, TEAM), (own, TRAITS)):
-        with _refused(f"allocator 'lookahead': {tail}{PLAYING}"):
-            make_allocator("lookahead", model)
-        with _refused(f"allocator 'lookahead': {tail}{PLAYING}"):
-            taskstream.allocators.check_allocator("lookahead", model)
-        with _refused(f"allocator 'lookahead': {tail}"):
-            LookaheadAllocator(model)
+        with _refused(f"allocator 'oracle': {tail}{PLAYING}"):
+            make_allocator("oracle", model)
+        with _refused(f"allocator 'oracle': {tail}{PLAYING}"):
+            taskstream.allocators.check_allocator("oracle", model)
+        with _refused(f"allocator 'oracle': {tail}"):
+            OracleAllocator(model)
         assert isinstance(RandomAllocator(model), RandomAllocator)
 
 

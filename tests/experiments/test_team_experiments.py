@@ -87,8 +87,8 @@ def test_a_team_sweep_runs_stores_each_agent_and_reports(tmp_path):
 
 
 def test_a_pair_only_allocator_on_a_team_is_refused_naming_the_scenario():
-    with pytest.raises(ExperimentFileError, match=r"allocator 'lookahead'.*play a team: fifo"):
-        parse(FILE.replace('name = "fifo"', 'name = "lookahead"'))
+    with pytest.raises(ExperimentFileError, match=r"allocator 'oracle'.*play a team: fifo"):
+        parse(FILE.replace('name = "fifo"', 'name = "oracle"'))
 
 
 def test_the_team_study_file_poses_every_team_with_every_allocator_that_plays_one():

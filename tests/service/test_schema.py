@@ -162,7 +162,7 @@ TEAM_CHOICES = [
     {"name": "heuristic"},
     {"name": "random"},
     {"name": "mcts", "options": {"iterations": 20}},
-    {"name": "lookahead"},  # a pair's only: refused
+    {"name": "oracle"},  # a pair's only: refused
 ]
 
 
@@ -248,6 +248,6 @@ def test_a_teams_answers_match_the_schema(tmp_path):
         assert refused.status_code == 422
     assert forms == [(False, True), (True, False)]
     assert (
-        call(make, {"scenario": TEAM_SCENARIO, "allocator": {"name": "lookahead"}}).status_code
+        call(make, {"scenario": TEAM_SCENARIO, "allocator": {"name": "oracle"}}).status_code
         == 422
     )

@@ -102,7 +102,7 @@ def test_a_teams_trial_in_the_terminal_is_one_line_a_step_and_where_everyone_is(
 
 def test_a_pair_only_allocator_on_a_team_is_one_line(tmp_path, capsys):
     html = tmp_path / "x.html"
-    argv = ["episode", "--humans", "2", "--compare", "heuristic", "lookahead", "--html", str(html)]
+    argv = ["episode", "--humans", "2", "--compare", "heuristic", "oracle", "--html", str(html)]
     assert main(argv) == 2 and not html.exists()
     err = capsys.readouterr().err
-    assert "allocator 'lookahead'" in err and "play a team" in err and err.count("\n") == 1, err
+    assert "allocator 'oracle'" in err and "play a team" in err and err.count("\n") == 1, err

@@ -28,9 +28,14 @@ import numpy as np
 from numba import njit
 
 from ...conveyor import ConveyorModel
-from ...conveyor.kernel import ARRIVAL_RANDOM, enumerate_transitions, max_outcomes
+from ...conveyor.kernel import (
+    AGENT_BITS,
+    AGENT_MASK,
+    ARRIVAL_RANDOM,
+    enumerate_transitions,
+    max_outcomes,
+)
 from ...conveyor.layout import STATE_SIZE
-from ...conveyor.team import require_pair
 from ..base import SearchingAllocator, options_signature
 from ..checks import check_known, check_learning, is_int, is_real
 from ..delivery import harmonic_tail
@@ -38,6 +43,15 @@ from ..rules.choice import RuleSettings, planning_rule
 from .backup import action_values, backup_work, deepened_outcome
 from .learning import learnt_values
 from .table import MAX_HORIZON
+from .team_backup import (
+    CHOICE_EVERY,
+    CHOICES,
+    MAX_EVERY,
+    every_fits,
+    resolve_choice,
+    team_backup,
+    team_work,
+)
 
 
 @dataclass(frozen=True)
@@ -52,6 +66,8 @@ class LookaheadConfig:
     learn_seed: int = 0
     workers: int = 1
     arrival_belief: object = None
+    team_choice: str = "auto"
+    team_rounds: int = 3
 
     def __post_init__(self) -> None:
         if self.time_limit is not None and not (
@@ -77,10 +93,24 @@ class LookaheadConfig:
                 "process (a bursty one's regime would be a column the scenario's states lack)"
             )
         check_learning(*self.learning())
+        if self.team_choice not in CHOICES:
+            raise ValueError(
+                f"team_choice: got {self.team_choice!r}; allowed: "
+                + ", ".join(repr(c) for c in CHOICES)
+            )
+        if not (is_int(self.team_rounds) and 1 <= self.team_rounds <= 100):
+            raise ValueError(
+                f"team_rounds: got {self.team_rounds!r}; allowed: an integer from 1 to 100"
+            )
 
     def learning(self) -> tuple[int, int, float, int]:
         """(rounds, states, explore, seed): what `learn_values` is given."""
         return (self.learn_rounds, self.learn_states, self.learn_explore, self.learn_seed)
+
+    def team_learning(self, n: int, agents: int) -> tuple[int, int, float, int, int, int]:
+        """`learning()` and how a team's backups choose at belt length n: (choice code,
+        rounds in turn)."""
+        return (*self.learning(), resolve_choice(self.team_choice, n, agents), self.team_rounds)
 
 
 @dataclass(frozen=True)
@@ -100,6 +130,7 @@ class LookaheadAllocator(SearchingAllocator):
     (docs/lookahead.md)."""
 
     name = "lookahead"
+    teams = True
     OPTION_HELP = {
         "time_limit": "seconds per decision: deepen the best actions while it lasts; none: "
         "deepen `deepen` of them whatever it takes (reproducible)",
@@ -115,21 +146,33 @@ class LookaheadAllocator(SearchingAllocator):
         "arrival_belief": "the arrivals the lookahead learns and plans with, in place of the "
         "scenario's planners' belief: a probability a step, or a bernoulli or schedule table "
         "as planner_arrivals takes (none: the planners')",
+        "team_choice": "how a team's backups choose the joint action: 'every' values all "
+        "(n + 4)^agents of them, 'in_turn' lets each agent in turn take its best given the "
+        "others', 'auto' the first up to (n + 5)^agents = 1,000 combinations of outcomes "
+        "(a pair: every, always)",
+        "team_rounds": "a team's most rounds of agents in turn (each agent once a round)",
     }
 
     def __init__(self, model: ConveyorModel, seed: int | None = None, **options) -> None:
-        require_pair(model.config, "allocator 'lookahead'")  # before any learning
         check_known("lookahead", options, LookaheadConfig)
         self.settings = LookaheadConfig(**options)
-        _check_horizon(model)
-        _check_belief(model, self.settings.arrival_belief)
+        self.check(model, **options)  # before any learning
+        self.team = model.config.has_team_block
+        """Whether it plays a team's rows (`team_backup.py`: one step deep)."""
         self.horizon = model.config.horizon
         self.rule: RuleSettings = planning_rule(self.horizon)
         """The behaviour policy of the learning's first round."""
         self.planning = _believed(model.config, self.settings.arrival_belief)
         """The configuration the values are learnt for and the search plans with."""
         self._params = ConveyorModel(self.planning).params
-        self.values = learnt_values(self.planning, self.rule, self.settings.learning())
+        agents = model.config.humans + model.config.robots
+        learning = self.settings.learning()
+        if self.team:
+            learning = self.settings.team_learning(model.n, agents)
+            self._choice = learning[4]
+            self._team_work = team_work(model.n, agents, len(model.encode(model.initial_state())),
+                                        self._choice == CHOICE_EVERY)  # fmt: skip
+        self.values = learnt_values(self.planning, self.rule, learning)
         self.tail = harmonic_tail(self.horizon)
         self._work = backup_work(model.n)
         limit = self.settings.time_limit
@@ -151,6 +194,7 @@ class LookaheadAllocator(SearchingAllocator):
         settings = LookaheadConfig(**options)
         _check_horizon(model)
         _check_belief(model, settings.arrival_belief)
+        _check_team(model, settings)
 
     def __repr__(self) -> str:
         s = self.settings
@@ -166,7 +210,9 @@ class LookaheadAllocator(SearchingAllocator):
         limit = self.settings.time_limit
         return self._search(row, start, math.inf if limit is None else start + limit)
 
-    def _search(self, row: np.ndarray, start: float, deadline: float) -> tuple[int, int]:
+    def _search(self, row: np.ndarray, start: float, deadline: float) -> tuple[int, ...]:
+        if self.team:
+            return self._search_team(row, start)
         p, keys = self._params, self.values
         q = action_values(row, p, self.horizon, self.tail, *keys, self._work)
         # Human-major, as `best_backup` breaks ties: the lower human action, then robot.
@@ -208,6 +254,26 @@ class LookaheadAllocator(SearchingAllocator):
         self.decisions += 1
         self.iterations_done += done
         return robot, human
+
+    def _search_team(self, row: np.ndarray, start: float) -> tuple[int, ...]:
+        """A team's decision: the best joint action of the one-step backup
+        (`team_backup.py`), in the joint action's order (robots, then humans)."""
+        s = self.settings
+        value, packed = team_backup(row, self._params, self.horizon, self.tail, *self.values,
+                                    self.rule.vector(), self._choice, s.team_rounds,
+                                    *self._team_work)  # fmt: skip
+        config = self.model.config
+        agents = [(int(packed) >> (AGENT_BITS * a)) & AGENT_MASK
+                  for a in range(config.humans + config.robots)]  # fmt: skip
+        chosen = (*agents[config.humans :], *agents[: config.humans])
+        names = self.model.action_names
+        self.last = LookaheadStats(
+            seconds=time.perf_counter() - start,
+            deepened=0,
+            best=((*(names[a] for a in chosen), float(value), math.nan),),
+        )
+        self.decisions += 1
+        return chosen
 
     def _each(self, job) -> None:
         """Run `job(deepener)` for every worker, in threads when there are several."""
@@ -278,6 +344,27 @@ def _check_belief(model: ConveyorModel, belief) -> None:
             "believe a bursty stream (its regime is part of the state)"
         )
     _believed(model.config, belief)
+
+
+def _check_team(model: ConveyorModel, settings: LookaheadConfig) -> None:
+    """Refuse, in one line, a team's choice that cannot run, and a pair given one."""
+    config = model.config
+    if not config.has_team_block:
+        for name, default in (("team_choice", "auto"), ("team_rounds", 3)):
+            if getattr(settings, name) != default:
+                raise ValueError(
+                    f"{name}: got {getattr(settings, name)!r} for a pair; allowed: "
+                    f"{default!r} (a pair's lookahead values every joint action)"
+                )
+        return
+    agents = config.humans + config.robots
+    if settings.team_choice == "every" and not every_fits(model.n, agents):
+        raise ValueError(
+            f"team_choice: got 'every' for a team of {config.humans} + {config.robots} at "
+            f"n = {model.n}; allowed: 'in_turn' or 'auto' (every joint action takes up to "
+            f"(n + 5)^{agents} = {(model.n + 5) ** agents:,} combinations of outcomes, "
+            f"more than {MAX_EVERY:,})"
+        )
 
 
 def _believed(config, belief):

@@ -21,7 +21,9 @@ import hashlib
 import os
 import warnings
 import zipfile
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
@@ -38,6 +40,7 @@ from ..delivery import harmonic_tail
 from ..rules.choice import RANDOM_CELL, RuleSettings, rule_choice
 from .backup import backup_work, best_backup
 from .table import EMPTY, add_stage, compact, no_values, power_of_two, segments, slot_of, state_key
+from .team_learning import fit_team, sample_team_states, team_finest_keys
 
 
 @njit(cache=True)
@@ -135,17 +138,59 @@ def finest_keys(rows, p):
     return out
 
 
-def _sample_round(model, rule, states, explore, streams, table, tail, pool):
+def _sample_round(model, states, streams, table, tail, pool, learner):
     """Each stage's states sampled this round by every stream, in stream order."""
-    params, horizon = model.params, model.config.horizon
+    horizon = model.config.horizon
     start = model.encode(model.initial_state())
     share = -(-states // len(streams))
-    jobs = [
-        pool.submit(sample_states, start, params, rule, horizon, share, explore, rng, table, tail)
-        for rng in streams
-    ]
+    jobs = [pool.submit(learner.sample, start, share, rng, table, tail) for rng in streams]
     found = [job.result() for job in jobs]
     return [np.concatenate([rows[t, : k[t]] for rows, k in found]) for t in range(horizon)]
+
+
+@dataclass(frozen=True)
+class Learner:
+    """What the rounds of `learn_values` call, for a pair's rows or a team's
+    (`team_learning.py`): `sample(start, per_stage, rng, table, tail)` a stream's states,
+    `finest(rows)` their finest keys, `fit(rows, found, tail, keys, values, offsets,
+    chunks)` the backups into a new table."""
+
+    row_size: int
+    sample: Callable
+    finest: Callable
+    fit: Callable
+
+
+def pair_learner(model: ConveyorModel, rule: np.ndarray, explore: float) -> Learner:
+    """The pair's learning (this module's functions)."""
+    p, horizon = model.params, model.config.horizon
+    return Learner(
+        STATE_SIZE,
+        lambda start, share, rng, table, tail: sample_states(
+            start, p, rule, horizon, share, explore, rng, table, tail
+        ),
+        lambda rows: finest_keys(rows, p),
+        lambda rows, found, tail, keys, values, offsets, chunks: fit(
+            rows, found, p, horizon, tail, keys, values, offsets, chunks
+        ),
+    )
+
+
+def team_learner(model: ConveyorModel, rule: np.ndarray, explore: float, choice: int,
+                 rounds: int) -> Learner:  # fmt: skip
+    """A team's learning (`team_learning.py`), its backups choosing the joint action as
+    `choice` says (`team_backup.CHOICES`, agents in turn for at most `rounds`)."""
+    p, horizon = model.params, model.config.horizon
+    return Learner(
+        model.encode(model.initial_state()).shape[0],
+        lambda start, share, rng, table, tail: sample_team_states(
+            start, p, rule, horizon, share, explore, rng, table, tail, choice, rounds
+        ),
+        lambda rows: team_finest_keys(rows, p),
+        lambda rows, found, tail, keys, values, offsets, chunks: fit_team(
+            rows, found, p, horizon, tail, keys, values, offsets, chunks, rule, choice, rounds
+        ),
+    )
 
 
 def learn_values(
@@ -157,6 +202,7 @@ def learn_values(
     explore: float,
     seed: int,
     on_round=None,
+    learner: Learner | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The learnt table (keys, values, offsets: `table.py`) of `model`, from trajectories
     of its start.
@@ -167,32 +213,36 @@ def learn_values(
     approximate policy iteration. `states` a stage a round, shared by `STREAMS` streams
     seeded from `seed`; `explore`: the chance that an agent's sampled action is drawn
     uniformly instead. `on_round(round, fitted, table)`, if given, is called after each
-    round's fit (`benchmarks/learning.py` reports them)."""
-    params, horizon = model.params, model.config.horizon
+    round's fit (`benchmarks/learning.py` reports them). `learner`: the pair's
+    (`pair_learner`) unless given."""
+    horizon = model.config.horizon
+    if learner is None:
+        learner = pair_learner(model, rule, explore)
+    size = learner.row_size
     tail = harmonic_tail(horizon)
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(STREAMS)]
     table = no_values()
-    kept = [np.zeros((0, STATE_SIZE), dtype=np.int64) for _ in range(horizon)]
+    kept = [np.zeros((0, size), dtype=np.int64) for _ in range(horizon)]
     kept_keys = [np.zeros(0, dtype=np.int64) for _ in range(horizon)]
     threads = min(STREAMS, os.cpu_count() or 1)
     with ThreadPoolExecutor(threads, thread_name_prefix="learning") as pool:
         for k in range(rounds):
-            new = _sample_round(model, rule, states, explore, streams, table, tail, pool)
+            new = _sample_round(model, states, streams, table, tail, pool, learner)
             for t in range(horizon):
-                keys = finest_keys(new[t], params)
+                keys = learner.finest(new[t])
                 _, first = np.unique(keys, return_index=True)
                 first.sort()  # the first of each, in the order sampled
                 fresh = first[~np.isin(keys[first], kept_keys[t])]
                 kept[t] = np.concatenate([kept[t], new[t][fresh]])
                 kept_keys[t] = np.concatenate([kept_keys[t], keys[fresh]])
             found = np.array([len(r) for r in kept], dtype=np.int64)
-            rows = np.zeros((horizon, max(1, found.max()), STATE_SIZE), dtype=np.int64)
+            rows = np.zeros((horizon, max(1, found.max()), size), dtype=np.int64)
             for t, r in enumerate(kept):
                 rows[t, : len(r)] = r
             offsets = segments(found)
             keys, values = np.full(offsets[-1], EMPTY, dtype=np.int64), np.zeros(offsets[-1])
             chunks = 8 * numba.get_num_threads()
-            fit(rows, found, params, horizon, tail, keys, values, offsets, chunks)
+            learner.fit(rows, found, tail, keys, values, offsets, chunks)
             table = (keys, values, offsets)
             if on_round is not None:
                 on_round(k + 1, int(found.sum()), table)
@@ -228,7 +278,17 @@ def _code() -> str:
     root = Path(__file__).resolve().parents[2]
     allocators = root / "allocators"
     files = sorted((root / "conveyor").rglob("*.py")) + [
-        *(allocators / "lookahead" / name for name in ("learning.py", "table.py", "backup.py")),
+        *(
+            allocators / "lookahead" / name
+            for name in (
+                "learning.py",
+                "table.py",
+                "backup.py",
+                "team_table.py",
+                "team_backup.py",
+                "team_learning.py",
+            )
+        ),  # fmt: skip
         allocators / "rules" / "choice.py",
         allocators / "delivery.py",
     ]
@@ -285,9 +345,10 @@ def _read_kept(path: Path):
 
 @lru_cache(maxsize=4)
 def learnt_values(
-    config: ConveyorConfig, rule: RuleSettings, learning: tuple[int, int, float, int]
+    config: ConveyorConfig, rule: RuleSettings, learning: tuple
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """`learn_values` of `config` with the rule `rule` and (rounds, states, explore, seed),
+    and for a team (choice, rounds in turn) as `team_learner` takes them,
     kept for the last four asked in this process and, in `cache_directory()`, for every
     process: an experiment's trials, in whichever process, play the same configuration,
     and learning takes a minute or more. A kept table's name digests everything the
@@ -295,11 +356,15 @@ def learnt_values(
     the source of the rules and the learning), so it is the one learning would make
     again. The cache is a shortcut only: a folder that cannot be written, a full disk or
     a damaged kept table is warned of in one line, and learning goes on without it."""
-    rounds, states, explore, seed = learning
+    rounds, states, explore, seed = learning[:4]
 
     def learn():
-        return learn_values(ConveyorModel(config), rule.vector(), rounds=rounds,
-                            states=states, explore=explore, seed=seed)  # fmt: skip
+        model = ConveyorModel(config)
+        learner = None
+        if config.has_team_block:
+            learner = team_learner(model, rule.vector(), explore, *learning[4:])
+        return learn_values(model, rule.vector(), rounds=rounds, states=states,
+                            explore=explore, seed=seed, learner=learner)  # fmt: skip
 
     try:
         path = _kept_path(config, rule, learning)
