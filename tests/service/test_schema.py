@@ -248,6 +248,5 @@ def test_a_teams_answers_match_the_schema(tmp_path):
         assert refused.status_code == 422
     assert forms == [(False, True), (True, False)]
     assert (
-        call(make, {"scenario": TEAM_SCENARIO, "allocator": {"name": "oracle"}}).status_code
-        == 422
+        call(make, {"scenario": TEAM_SCENARIO, "allocator": {"name": "oracle"}}).status_code == 422
     )
