@@ -14,6 +14,7 @@ from pathlib import Path
 
 from ..allocators import allocator_presets
 from ..conveyor import ConveyorModel
+from ..conveyor.team import counted
 from ..experiments import ResultsMismatchError, ResultStore, StoreError, run_experiment
 from ..experiments.report import cells_of
 from ..experiments.runner import BACKENDS
@@ -136,7 +137,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _print_agents(rows: list[dict], config) -> None:
     """Each agent's share of a team's trials: delivered, rests (a human's) and yields."""
-    print(f"  each agent ({config.humans} humans, {config.robots} robots), mean ± 95%:")
+    team = f"{counted(config.humans, 'human')}, {counted(config.robots, 'robot')}"
+    print(f"  each agent ({team}), mean ± 95%:")
     trials = [json.loads(r["agents"]) for r in rows]
     names = [a["name"] for a in trials[0]]
     width = max(len(name) for name in names)

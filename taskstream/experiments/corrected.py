@@ -38,6 +38,7 @@ from ..conveyor.arrivals import (
 from ..conveyor.config import P_N
 from ..conveyor.kernel import ARRIVAL_RANDOM, enumerate_outcomes, max_outcomes
 from ..conveyor.layout import PACKED, STATE_SIZE, TIME_STEP
+from ..conveyor.team import require_pair
 from ..episode import TrialRecord
 
 
@@ -77,6 +78,7 @@ class ReturnCorrector:
 
     def __init__(self, model: ConveyorModel, arrivals="bernoulli", table=None, **learning):
         config = model.config
+        require_pair(config, "corrected returns")  # they read a pair's values and steps
         if config.has_regime:
             raise ValueError(
                 "arrivals: corrected returns need the step's arrival law; the bursty model's "

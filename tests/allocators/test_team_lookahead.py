@@ -41,6 +41,24 @@ TEAMS = {
         human_traits=({"lr_bias": 0, "fatigue_rate": 0.5}, {"human_follow_prob": 0.6}),
         robot_traits=({"robot_accuracy": 0.7},),
     ),
+    # The regime's switch enters the backup's expectation beside the arrival.
+    "1h2r-bursty": ConveyorConfig(
+        n=3,
+        horizon=8,
+        humans=1,
+        robots=2,
+        planner_arrivals={
+            "process": "bursty",
+            "calm": 0.3,
+            "busy": 0.9,
+            "to_busy": 0.3,
+            "to_calm": 0.2,
+        },
+    ),
+    # A pair whose agents have traits of their own takes the team's path.
+    "1h1r-own": ConveyorConfig(
+        n=3, horizon=8, human_traits=({"lr_bias": 2},), robot_traits=({"robot_accuracy": 0.6},)
+    ),
 }
 
 
@@ -151,32 +169,58 @@ def test_agents_in_turn_end_where_no_agent_alone_does_better(case):
                 assert _q(model, table, row, other) <= value + 1e-9
 
 
-def test_team_keys_levels_and_never_empty():
+def test_team_keys_read_what_their_level_says():
     config = TEAMS["2h1r"]
     model = ConveyorModel(config)
     k = kernel.step_constants(model.params)
-    rows = _states(model, 30, seed=4)
-    for row in rows:
+    g = belt_column(2, 1)
+    for row in _states(model, 30, seed=4):
         keys = [team_key(row, k, level) for level in range(5)]
-        assert len(set(keys)) == 5
-        assert all(key != -1 and key & 7 == level for level, key in enumerate(keys))
-    t_at = belt_column(2, 1) + 3
-    same_t = [r for r in rows if r[t_at] == rows[0][t_at]]
-    assert len({team_key(r, k, 4) for r in same_t}) == 1
-    distinct = {tuple(r[:t_at]) for r in rows}
-    assert len({team_key(r, k, 0) for r in rows}) >= len(distinct) - 1
+        assert [key & 7 for key in keys] == [0, 1, 2, 3, 4]
+        # packed and missed are not part of any key; the time step is part of every one
+        other = row.copy()
+        other[g + 1] += 3
+        other[g + 2] += 1
+        assert [team_key(other, k, level) for level in range(5)] == keys
+        later = row.copy()
+        later[g + 3] += 1
+        assert all(team_key(later, k, level) != keys[level] for level in range(5))
+        # the second human's location counts at the finest level, its box at every level
+        # but the last
+        moved = row.copy()
+        moved[4] = (row[4] + 1) % (config.n + 4)
+        assert team_key(moved, k, 0) != keys[0] and team_key(moved, k, 4) == keys[4]
+        boxed = row.copy()
+        boxed[5] = 1 - row[5]
+        assert all(team_key(boxed, k, level) != keys[level] for level in range(4))
 
 
-def test_lookahead_plays_a_team_trial_and_is_reproducible():
+def test_learning_a_team_is_deterministic_and_the_values_lead_somewhere():
     config = ConveyorConfig(n=3, horizon=10, humans=2, robots=1)
+    first = _learnt(config, CHOICE_IN_TURN)[2]
+    second = _learnt(config, CHOICE_IN_TURN)[2]
+    assert all(np.array_equal(a, b) for a, b in zip(first, second, strict=True))
     model = ConveyorModel(config)
     options = dict(learn_states=60, learn_rounds=2)
-    first = make_allocator("lookahead", model, seed=0, **options)
-    second = make_allocator("lookahead", model, seed=5, **options)
-    a = run_episode(model, first, "paper", seed=3)
-    b = run_episode(model, second, "paper", seed=3)
-    assert a.total_reward == b.total_reward
-    assert len(first.last.best[0]) == 3 + 2  # three agents' actions, the value, nan
+    lookahead = make_allocator("lookahead", model, seed=0, **options)
+    heuristic = make_allocator("heuristic", model, seed=0)
+    totals = [
+        sum(run_episode(model, a, "paper", seed=seed).total_reward for seed in range(8))
+        for a in (lookahead, heuristic)
+    ]
+    assert totals[0] > totals[1]
+    assert len(lookahead.last.best[0]) == 3 + 2  # three agents' actions, the value, nan
+
+
+def test_the_kept_table_is_named_by_the_team_choice(tmp_path, monkeypatch):
+    from taskstream.allocators.lookahead.learning import _kept_path
+
+    monkeypatch.setenv("TASKSTREAM_CACHE", str(tmp_path))
+    config = ConveyorConfig(n=3, humans=2, robots=1)
+    rule = SPEC_HEURISTIC
+    base = (5, 3000, 0.3, 0)
+    paths = {_kept_path(config, rule, (*base, c, r)) for c in (1, 2) for r in (3, 4)}
+    assert len(paths) == 4
 
 
 def test_refusals_name_the_field():

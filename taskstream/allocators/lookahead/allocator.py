@@ -120,9 +120,10 @@ class LookaheadStats:
     seconds: float
     deepened: int
     """Joint actions valued two steps deep (the rest one step)."""
-    best: tuple[tuple[str, str, float, float], ...]
+    best: tuple[tuple, ...]
     """(robot, human, one-step value, two-step value or nan) of the best joint actions by
-    their one-step value, best first."""
+    their one-step value, best first; for a team, one entry: every agent's action (robots,
+    then humans), its one-step value and nan."""
 
 
 class LookaheadAllocator(SearchingAllocator):

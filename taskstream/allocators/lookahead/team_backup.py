@@ -47,6 +47,9 @@ CHOICE_EVERY = 1
 CHOICE_IN_TURN = 2
 CHOICES = ("auto", "every", "in_turn")
 
+#: Rounds of agents in turn unless told (`LookaheadConfig.team_rounds`).
+DEFAULT_ROUNDS = 3
+
 #: The most combinations of groups (and joint actions, and entries of a contraction's
 #: intermediate) every joint action's choice takes: 2^16 floats, 512 KiB a buffer.
 MAX_EVERY = 1 << 16
@@ -167,8 +170,9 @@ def _every(s, p, k, horizon, tail, keys, values, offsets, gx, tw, total, agents)
 
 @njit(cache=True)
 def _in_turn(s, p, k, horizon, tail, keys, values, offsets, gx, tw, agents, rule, rounds):
-    """Agents in turn (module docstring) from the team rule's joint action; the result in
-    tw.chosen. Returns its value."""
+    """Agents in turn (module docstring) from the team rule's joint action (a robot it
+    sends to a random cell, or an agent it gives a useless action, starts resting); the
+    result in tw.chosen. Returns its value."""
     probs, counts, group_of, n_groups = gx[2], gx[3], gx[4], gx[5]
     width = k.n + 4
     packed = team_rule_action(s, p, rule)
@@ -229,6 +233,7 @@ def _in_turn(s, p, k, horizon, tail, keys, values, offsets, gx, tw, agents, rule
                     break
             best_action = tw.chosen[i]
             best = -np.inf
+            best_margin = 0.0
             for a in range(width):
                 if tw.useful[i, a] == 0:
                     continue
@@ -236,10 +241,10 @@ def _in_turn(s, p, k, horizon, tail, keys, values, offsets, gx, tw, agents, rule
                 for c in range(counts[a, i]):
                     q += probs[a, i, c] * tw.by_group[group_of[i, a, c]]
                 # The current action stays unless another is better beyond rounding.
-                if a == tw.chosen[i]:
-                    q += 1e-12
-                if q > best:
+                margin = 1e-12 if a == tw.chosen[i] else 0.0
+                if q + margin > best + best_margin:
                     best = q
+                    best_margin = margin
                     best_action = a
             if best_action != tw.chosen[i]:
                 changed = True
