@@ -86,5 +86,27 @@ def test_decide_takes_a_teams_state(tmp_path, capsys):
     answer = json.loads(out)
     assert answer["iterations"] == 200 and list(answer["actions"]) == list(model.agent_names)
     assert list(answer["best"][0]["actions"]) == list(model.agent_names)
-    code, out, err = run_main(argv[:3] + ["lookahead"] + argv[4:], capsys)
-    assert code == 2 and "allocator 'lookahead': got 2 humans and 2 robots" in err
+    learning = ["--learn-states", "30", "--learn-rounds", "1"]
+    code, out, err = run_main(argv[:3] + ["lookahead", *learning] + argv[4:], capsys)
+    assert code == 0, err
+    answer = json.loads(out)
+    assert list(answer["actions"]) == list(model.agent_names) and answer["deepened"] == 0
+    (best,) = answer["best"]
+    assert best["actions"] == answer["actions"] and best["two_step"] is None
+    code, out, err = run_main(argv[:3] + ["oracle"] + argv[4:], capsys)
+    assert code == 2 and "allocator 'oracle': got 2 humans and 2 robots" in err
+
+
+def test_decide_gives_the_lookaheads_reasons_for_a_pair(tmp_path, capsys):
+    path = tmp_path / "pair.json"
+    path.write_text(json.dumps(ts.ConveyorModel(ts.ConveyorConfig(n=4)).initial_state().to_dict()))
+    argv = ["decide", str(path), "--allocator", "lookahead", "--n", "4", "--learn-states", "30",
+            "--learn-rounds", "1", "--deepen", "2"]  # fmt: skip
+    code, out, err = run_main(argv, capsys)
+    assert code == 0, err
+    answer = json.loads(out)
+    assert answer["deepened"] == 2
+    deepened = [b for b in answer["best"] if b["two_step"] is not None]
+    assert len(deepened) == 2 and answer["best"][-1]["two_step"] is None
+    chosen = max(deepened, key=lambda b: b["two_step"])  # the best two-step value is played
+    assert (chosen["robot"], chosen["human"]) == (answer["robot"], answer["human"])

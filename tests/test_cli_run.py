@@ -112,8 +112,8 @@ def test_run_takes_a_team_and_prints_each_agent(tmp_path, capsys):
         rows = store.rows(name)
     delivered = np.mean([json.loads(r["agents"])[3]["delivered"] for r in rows])
     assert f"delivered {delivered:.2f} ±" in lines["human_1"]
-    argv[2] = "lookahead"
+    argv[2] = "oracle"
     code, out, err = run_main(argv, capsys)
-    assert code == 2 and "allocator 'lookahead': got 2 humans and 2 robots" in err
-    assert "play a team: fifo, greedy, heuristic, joint, mcts, optimal, random" in err
+    assert code == 2 and "allocator 'oracle': got 2 humans and 2 robots" in err
+    assert "play a team: fifo, greedy, heuristic, joint, lookahead, mcts, optimal, random" in err
     assert len(err.strip().splitlines()) == 1

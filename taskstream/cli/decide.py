@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
 
+from ..allocators.lookahead import LookaheadStats
 from ..conveyor import ConveyorModel
 from .common import (
     CliError,
@@ -72,7 +74,9 @@ def run(args: argparse.Namespace) -> int:
         }
     answer["seconds"] = seconds
     stats = getattr(allocator, "last", None)
-    if stats is not None:
+    if isinstance(stats, LookaheadStats):
+        answer.update(_lookahead_answer(model, stats))
+    elif stats is not None:
         answer["iterations"] = stats.iterations
         if model.is_pair:
             answer["best"] = [
@@ -90,3 +94,27 @@ def run(args: argparse.Namespace) -> int:
             ]
     print(json.dumps(answer))
     return 0
+
+
+def _lookahead_answer(model: ConveyorModel, stats: LookaheadStats) -> dict:
+    """The lookahead's reasons: the joint actions deepened, and the best by one-step value
+    with their two-step values (none where not deepened; a team's one entry)."""
+
+    def value(v: float) -> float | None:
+        return None if math.isnan(v) else round(v, 4)
+
+    if model.is_pair:
+        best = [
+            {"robot": r, "human": h, "one_step": value(one), "two_step": value(two)}
+            for r, h, one, two in stats.best
+        ]
+    else:
+        best = [
+            {
+                "actions": dict(zip(model.agent_names, row[:-2], strict=True)),
+                "one_step": value(row[-2]),
+                "two_step": value(row[-1]),
+            }
+            for row in stats.best
+        ]
+    return {"deepened": stats.deepened, "best": best}
