@@ -28,13 +28,7 @@ import numpy as np
 from numba import njit
 
 from ...conveyor import ConveyorModel
-from ...conveyor.kernel import (
-    AGENT_BITS,
-    AGENT_MASK,
-    ARRIVAL_RANDOM,
-    enumerate_transitions,
-    max_outcomes,
-)
+from ...conveyor.kernel import ARRIVAL_RANDOM, enumerate_transitions, max_outcomes
 from ...conveyor.layout import STATE_SIZE
 from ..base import SearchingAllocator, options_signature
 from ..checks import check_known, check_learning, is_int, is_real
@@ -46,6 +40,7 @@ from .table import MAX_HORIZON
 from .team_backup import (
     CHOICE_EVERY,
     CHOICES,
+    DEFAULT_ROUNDS,
     MAX_EVERY,
     every_fits,
     resolve_choice,
@@ -67,7 +62,7 @@ class LookaheadConfig:
     workers: int = 1
     arrival_belief: object = None
     team_choice: str = "auto"
-    team_rounds: int = 3
+    team_rounds: int = DEFAULT_ROUNDS
 
     def __post_init__(self) -> None:
         if self.time_limit is not None and not (
@@ -263,10 +258,7 @@ class LookaheadAllocator(SearchingAllocator):
         value, packed = team_backup(row, self._params, self.horizon, self.tail, *self.values,
                                     self.rule.vector(), self._choice, s.team_rounds,
                                     *self._team_work)  # fmt: skip
-        config = self.model.config
-        agents = [(int(packed) >> (AGENT_BITS * a)) & AGENT_MASK
-                  for a in range(config.humans + config.robots)]  # fmt: skip
-        chosen = (*agents[config.humans :], *agents[: config.humans])
+        chosen = self.model.agent_actions(int(packed))
         names = self.model.action_names
         self.last = LookaheadStats(
             seconds=time.perf_counter() - start,
@@ -351,7 +343,9 @@ def _check_team(model: ConveyorModel, settings: LookaheadConfig) -> None:
     """Refuse, in one line, a team's choice that cannot run, and a pair given one."""
     config = model.config
     if not config.has_team_block:
-        for name, default in (("team_choice", "auto"), ("team_rounds", 3)):
+        defaults = LookaheadConfig()
+        for name in ("team_choice", "team_rounds"):
+            default = getattr(defaults, name)
             if getattr(settings, name) != default:
                 raise ValueError(
                     f"{name}: got {getattr(settings, name)!r} for a pair; allowed: "
